@@ -1,0 +1,73 @@
+/* PowerSupply physics. Paper section 2.2 (Figure 2) and Eq 17: the line (uh, L1, R1)
+ * feeds the filter capacitor C, from which the two motor groups draw their DC
+ * currents. */
+#include "model.h"
+
+void model_init(ModelData *m) {
+    /* Start charged (contactor closed) unless the capacitor starts well below the line
+     * voltage, in which case it charges through the charging resistor first. */
+    int precharge = m->v_dc < m->precharge_below * m->u_line;
+    m->contactor_closed = !precharge;
+    m->in.t_close = precharge ? m->time + m->t_precharge : -INFINITY;
+    m->next_event_time = precharge ? m->in.t_close : INFINITY;
+}
+
+void model_calculate(ModelData *m) {
+    const double r_series = m->contactor_closed ? m->R1 : m->R1 + m->r_precharge;
+    double di, i_br, duty, p_loss;
+
+    /* Averaged braking chopper: conducts in proportion to how far v_dc is above the
+     * switch-on voltage, fully at v_chopper_full; this caps v_dc near it. */
+    duty = (m->v_dc - m->v_chopper_on) / fmax(m->v_chopper_full - m->v_chopper_on, 1e-9);
+    duty = fmin(1.0, fmax(0.0, duty));
+    i_br = duty * m->v_dc / m->r_brake;
+
+    /* Line inductor: L1 di/dt = u_line - r_series*i - v_dc (Eq 17 in the time domain). */
+    di = (m->u_line - r_series * m->i_line - m->v_dc) / m->L1;
+    if (!m->receptive_line && m->i_line <= 0.0 && di < 0.0) {
+        /* The line diode blocks reverse current: hold the current at zero. */
+        di = -m->i_line / (m->L1 / r_series);
+    }
+    m->der_i_line = di;
+    /* Capacitor: C dv/dt = i_line - i_load_1 - i_load_2 - i_chopper. */
+    m->der_v_dc = (m->i_line - m->i_load_1 - m->i_load_2 - i_br) / m->C;
+
+    m->p_line = m->u_line * m->i_line;
+    p_loss = r_series * m->i_line * m->i_line;
+    m->der_e_line = m->p_line;
+    m->der_e_regen = m->i_line < 0 ? -m->p_line : 0.0;
+    m->der_e_brake_resistor = i_br * m->v_dc;
+    m->der_e_loss_line = p_loss;
+
+    m->i_brake_resistor = i_br;
+    m->duty_chopper = duty;
+    m->e_capacitor = 0.5 * m->C * m->v_dc * m->v_dc;
+    m->r_line = r_series;
+}
+
+void model_event_indicators(const ModelData *m, double z[]) {
+    (void)m;
+    (void)z;
+}
+
+bool model_event_update(ModelData *m) {
+    if (!m->contactor_closed && m->time >= m->in.t_close - 1e-12) {
+        m->contactor_closed = 1; /* pre-charge done: bypass the charging resistor */
+        m->next_event_time = INFINITY;
+    } else if (!m->contactor_closed) {
+        m->next_event_time = m->in.t_close;
+    }
+    return false;
+}
+
+const char *model_validate(const ModelData *m, ValueReference vr, double value, char *msg, size_t n) {
+    if (vr == VR_v_chopper_full && value <= m->v_chopper_on) {
+        snprintf(msg, n, "must exceed v_chopper_on = %g V", m->v_chopper_on);
+        return msg;
+    }
+    if (vr == VR_v_chopper_on && value >= m->v_chopper_full) {
+        snprintf(msg, n, "must be below v_chopper_full = %g V", m->v_chopper_full);
+        return msg;
+    }
+    return NULL;
+}

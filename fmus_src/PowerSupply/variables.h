@@ -1,0 +1,60 @@
+/* PowerSupply: DC line (L1, R1), pre-charge resistor and contactor, filter capacitor
+ * C, braking chopper with resistor (overvoltage protection). Paper section 2.2,
+ * Figure 2, Eq 17; DESIGN.md section 3 and decisions 12. */
+#ifndef POWERSUPPLY_VARIABLES_H
+#define POWERSUPPLY_VARIABLES_H
+
+#define MODEL_DESCRIPTION "Traction power supply of a light-rail vehicle (Uyulan et al. 2017, section 2.2): DC line with L1/R1, pre-charge of the 18.8 mF filter capacitor through 20.25 Ohm, braking chopper and resistor against overvoltage."
+#define MODEL_SOLVER_STEP 1e-4
+#define MODEL_DEFAULT_STOP_TIME 3.0
+#define MODEL_DEFAULT_STEP_SIZE 1e-3
+#define MODEL_NUMBER_OF_EVENT_INDICATORS 0
+
+#define INF INFINITY
+/* X(type, name, causality, variability, initial, start, min, max, unit, description) */
+#define MODEL_VARIABLES(X) \
+    X(T_REAL, u_line, C_INPUT, V_CONTINUOUS, I_NONE, 750, 500, 900, "V", "Line (catenary) voltage; DC networks of 500 to 900 V are allowed") \
+    X(T_REAL, i_load_1, C_INPUT, V_CONTINUOUS, I_NONE, 0, -INF, INF, "A", "DC current drawn by motor group 1 (negative when regenerating)") \
+    X(T_REAL, i_load_2, C_INPUT, V_CONTINUOUS, I_NONE, 0, -INF, INF, "A", "DC current drawn by motor group 2 (negative when regenerating)") \
+    X(T_REAL, C, C_PARAMETER, V_FIXED, I_EXACT, 0.0188, 1e-6, INF, "F", "Filter capacitance (Table 1)") \
+    X(T_REAL, L1, C_PARAMETER, V_FIXED, I_EXACT, 1e-3, 1e-7, INF, "H", "Line/input filter inductance (Table 1)") \
+    X(T_REAL, R1, C_PARAMETER, V_FIXED, I_EXACT, 0.1, 1e-6, INF, "Ohm", "Line/input filter resistance (Table 1)") \
+    X(T_REAL, r_precharge, C_PARAMETER, V_FIXED, I_EXACT, 20.25, 1e-3, INF, "Ohm", "Capacitor charging resistor CR (section 2.2: 37 A peak at 750 V)") \
+    X(T_REAL, t_precharge, C_PARAMETER, V_FIXED, I_EXACT, 1.0, 0, INF, "s", "Time after start at which the main contactor closes and bypasses the charging resistor (section 2.2: about 1 s)") \
+    X(T_REAL, precharge_below, C_PARAMETER, V_FIXED, I_EXACT, 0.9, 0, 1, "1", "The pre-charge sequence runs when the start value of v_dc is below this fraction of u_line; otherwise the capacitor starts charged") \
+    X(T_BOOLEAN, receptive_line, C_PARAMETER, V_FIXED, I_EXACT, 1, 0, 1, "", "True: the line accepts regenerated energy (DESIGN decision 12). False: a line diode blocks reverse current and the braking chopper burns the energy") \
+    X(T_REAL, r_brake, C_PARAMETER, V_FIXED, I_EXACT, 2.0, 1e-3, INF, "Ohm", "Braking (overvoltage) resistor BR/PR (not in Table 1: 450 A at 900 V)") \
+    X(T_REAL, v_chopper_on, C_PARAMETER, V_FIXED, I_EXACT, 880, 0, INF, "V", "Capacitor voltage at which the braking chopper starts to conduct") \
+    X(T_REAL, v_chopper_full, C_PARAMETER, V_FIXED, I_EXACT, 900, 0, INF, "V", "Capacitor voltage at which the braking chopper conducts fully (the cap on v_dc)") \
+    X(T_REAL, v_dc, C_OUTPUT, V_CONTINUOUS, I_EXACT, 750, -INF, INF, "V", "Filter-capacitor (DC-link) voltage; start value 750 = charged (uc0), 0 = empty, runs the pre-charge") \
+    X(T_REAL, i_line, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "A", "Line current into the vehicle (negative when regenerating into the line)") \
+    X(T_REAL, e_line, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Net energy taken from the line, integral of u_line*i_line") \
+    X(T_REAL, e_regen, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy returned to the line, integral of u_line*max(0, -i_line)") \
+    X(T_REAL, e_brake_resistor, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy dissipated in the braking resistor") \
+    X(T_REAL, e_loss_line, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy dissipated in R1 and in the charging resistor") \
+    X(T_REAL, p_line, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Power from the line, u_line*i_line") \
+    X(T_REAL, i_brake_resistor, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", "Average current through the braking chopper and resistor") \
+    X(T_REAL, duty_chopper, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, 0, 1, "1", "Duty cycle of the braking chopper") \
+    X(T_REAL, e_capacitor, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "J", "Energy stored in the filter capacitor, C*v_dc^2/2") \
+    X(T_REAL, r_line, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "Ohm", "Series resistance in the line path now (R1, plus the charging resistor during pre-charge)") \
+    X(T_BOOLEAN, contactor_closed, C_OUTPUT, V_DISCRETE, I_CALCULATED, 0, 0, 1, "", "Main contactor closed (pre-charge finished)") \
+    X(T_REAL, der_v_dc, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "V/s", "Derivative of v_dc") \
+    X(T_REAL, der_i_line, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A/s", "Derivative of i_line") \
+    X(T_REAL, der_e_line, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_line") \
+    X(T_REAL, der_e_regen, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_regen") \
+    X(T_REAL, der_e_brake_resistor, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_brake_resistor") \
+    X(T_REAL, der_e_loss_line, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_loss_line")
+
+#define MODEL_STATES(S) \
+    S(v_dc, der_v_dc) \
+    S(i_line, der_i_line) \
+    S(e_line, der_e_line) \
+    S(e_regen, der_e_regen) \
+    S(e_brake_resistor, der_e_brake_resistor) \
+    S(e_loss_line, der_e_loss_line)
+
+typedef struct {
+    double t_close; /* time at which the main contactor closes */
+} ModelInternal;
+
+#endif

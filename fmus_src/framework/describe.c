@@ -1,0 +1,218 @@
+/*
+ * Writes modelDescription.xml (FMI 2.0) to stdout from the same variable table the
+ * FMU binary is compiled from, so the two cannot disagree. Built and run by
+ * fmu_build/CMakeLists.txt; not part of the FMU.
+ */
+#include <stdio.h>
+#include <string.h>
+
+#include "model.h"
+
+#define STR_(x) #x
+#define STR(x) STR_(x)
+
+#ifndef MODEL_SOURCE_FILES
+#define MODEL_SOURCE_FILES ""
+#endif
+
+/* SI base-unit exponents of the units used, so importers can check and convert. */
+typedef struct { const char *name; int kg, m, s, A, K, mol, cd, rad; double factor; } UnitDef;
+static const UnitDef UNITS[] = {
+    {"1", 0, 0, 0, 0, 0, 0, 0, 0, 1},      {"s", 0, 0, 1, 0, 0, 0, 0, 0, 1},
+    {"m", 0, 1, 0, 0, 0, 0, 0, 0, 1},      {"kg", 1, 0, 0, 0, 0, 0, 0, 0, 1},
+    {"V", 1, 2, -3, -1, 0, 0, 0, 0, 1},    {"A", 0, 0, 0, 1, 0, 0, 0, 0, 1},
+    {"W", 1, 2, -3, 0, 0, 0, 0, 0, 1},     {"J", 1, 2, -2, 0, 0, 0, 0, 0, 1},
+    {"N", 1, 1, -2, 0, 0, 0, 0, 0, 1},     {"N.m", 1, 2, -2, 0, 0, 0, 0, 0, 1},
+    {"Ohm", 1, 2, -3, -2, 0, 0, 0, 0, 1},  {"H", 1, 2, -2, -2, 0, 0, 0, 0, 1},
+    {"F", -1, -2, 4, 2, 0, 0, 0, 0, 1},    {"Wb", 1, 2, -2, -1, 0, 0, 0, 0, 1},
+    {"rad/s", 0, 0, -1, 0, 0, 0, 0, 1, 1}, {"rad", 0, 0, 0, 0, 0, 0, 0, 1, 1},
+    {"m/s", 0, 1, -1, 0, 0, 0, 0, 0, 1},   {"m/s2", 0, 1, -2, 0, 0, 0, 0, 0, 1},
+    {"kg.m2", 1, 2, 0, 0, 0, 0, 0, 0, 1},  {"Hz", 0, 0, -1, 0, 0, 0, 0, 0, 1},
+    {"N.s/m", 1, 0, -1, 0, 0, 0, 0, 0, 1}, {"N.s2/m2", 1, -1, 0, 0, 0, 0, 0, 0, 1},
+    {"N.m.s/rad", 1, 2, -1, 0, 0, 0, 0, -1, 1}, {"N.m/A", 1, 2, -2, -1, 0, 0, 0, 0, 1},
+    {"V.s/rad", 1, 2, -2, -1, 0, 0, 0, -1, 1},  {"permille", 0, 0, 0, 0, 0, 0, 0, 0, 0.001},
+    {"1/s", 0, 0, -1, 0, 0, 0, 0, 0, 1},   {"A/s", 0, 0, -1, 1, 0, 0, 0, 0, 1},
+    {"V/s", 1, 2, -4, -1, 0, 0, 0, 0, 1},  {"rad/s2", 0, 0, -2, 0, 0, 0, 0, 1, 1},
+    {"m/s3", 0, 1, -3, 0, 0, 0, 0, 0, 1},  {"1/A", 0, 0, 0, -1, 0, 0, 0, 0, 1},
+    {"N/s", 1, 1, -3, 0, 0, 0, 0, 0, 1},   {"N.m/s", 1, 2, -3, 0, 0, 0, 0, 0, 1},
+    {"Wb/s", 1, 2, -3, -1, 0, 0, 0, 0, 1}, {"A/V", -1, -2, 3, 2, 0, 0, 0, 0, 1},
+    {"N.m/(m/s2)", 1, 1, 0, 0, 0, 0, 0, 0, 1}, {"A/(m/s2)", 0, -1, 2, 1, 0, 0, 0, 0, 1},
+    {"1/V", -1, -2, 3, 1, 0, 0, 0, 0, 1},  {"A/(V.s)", -1, -2, 2, 2, 0, 0, 0, 0, 1},
+    {"N/(m/s)", 1, 0, -1, 0, 0, 0, 0, 0, 1}, {"N/m", 1, 0, -2, 0, 0, 0, 0, 0, 1},
+};
+#define NUNITS (sizeof UNITS / sizeof UNITS[0])
+
+static void xml_escape(const char *s) {
+    for (; *s; s++) {
+        switch (*s) {
+        case '&': fputs("&amp;", stdout); break;
+        case '<': fputs("&lt;", stdout); break;
+        case '>': fputs("&gt;", stdout); break;
+        case '"': fputs("&quot;", stdout); break;
+        default: putchar(*s);
+        }
+    }
+}
+
+static const char *causality_name(Causality c) {
+    static const char *n[] = {"parameter", "calculatedParameter", "input", "output", "local"};
+    return n[c];
+}
+static const char *variability_name(Variability v) {
+    static const char *n[] = {"constant", "fixed", "tunable", "discrete", "continuous"};
+    return n[v];
+}
+static const char *initial_name(Initial i) {
+    static const char *n[] = {NULL, "exact", "approx", "calculated"};
+    return n[i];
+}
+
+static int derivative_of(int k) { /* 1-based index of the state whose derivative variable k is, or 0 */
+    for (int i = 0; i < NX; i++)
+        if (MODEL_VARS[k].offset == DERIVATIVE_OFFSET[i])
+            for (int j = 0; j < NUMBER_OF_VARIABLES; j++)
+                if (MODEL_VARS[j].offset == STATE_OFFSET[i]) return j + 1;
+    return 0;
+}
+
+static int is_state(int k) {
+    for (int i = 0; i < NX; i++)
+        if (MODEL_VARS[k].offset == STATE_OFFSET[i]) return 1;
+    return 0;
+}
+
+static int has_start(const VarInfo *v) {
+    return v->causality == C_INPUT || v->causality == C_PARAMETER || v->initial == I_EXACT || v->initial == I_APPROX;
+}
+
+static const UnitDef *find_unit(const char *name) {
+    for (size_t i = 0; i < NUNITS; i++)
+        if (!strcmp(UNITS[i].name, name)) return &UNITS[i];
+    return NULL;
+}
+
+static void source_files(void) {
+    char buf[1024];
+    char *tok;
+    snprintf(buf, sizeof buf, "%s", MODEL_SOURCE_FILES);
+    printf("    <SourceFiles>\n");
+    for (tok = strtok(buf, ","); tok; tok = strtok(NULL, ",")) printf("      <File name=\"%s\"/>\n", tok);
+    printf("    </SourceFiles>\n");
+}
+
+int main(void) {
+    int i, k;
+    const char *used[64];
+    int nused = 0;
+
+    printf("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    printf("<fmiModelDescription fmiVersion=\"2.0\" modelName=\"%s\" guid=\"%s\"\n", STR(MODEL_IDENTIFIER), MODEL_GUID);
+    printf("  description=\"");
+    xml_escape(MODEL_DESCRIPTION);
+    printf("\"\n  author=\"traction-cosim\" version=\"" MODEL_VERSION "\" generationTool=\"traction-cosim fmus_src/framework\"\n");
+    printf("  variableNamingConvention=\"flat\" numberOfEventIndicators=\"%d\">\n", NZ);
+
+    printf("  <ModelExchange modelIdentifier=\"%s\" canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\""
+           " providesDirectionalDerivative=\"false\" canNotUseMemoryManagementFunctions=\"false\""
+           " canBeInstantiatedOnlyOncePerProcess=\"false\" needsExecutionTool=\"false\""
+           " completedIntegratorStepNotNeeded=\"false\">\n", STR(MODEL_IDENTIFIER));
+    source_files();
+    printf("  </ModelExchange>\n");
+    printf("  <CoSimulation modelIdentifier=\"%s\" canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\""
+           " canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"false\""
+           " maxOutputDerivativeOrder=\"0\" canRunAsynchronuously=\"false\" providesDirectionalDerivative=\"false\""
+           " canNotUseMemoryManagementFunctions=\"false\" canBeInstantiatedOnlyOncePerProcess=\"false\""
+           " needsExecutionTool=\"false\">\n", STR(MODEL_IDENTIFIER));
+    source_files();
+    printf("  </CoSimulation>\n");
+
+    /* Units actually used, in order of first use. */
+    for (k = 0; k < NUMBER_OF_VARIABLES; k++) {
+        const char *u = MODEL_VARS[k].unit;
+        int seen = 0;
+        if (MODEL_VARS[k].type != T_REAL || !u || !*u) continue;
+        for (i = 0; i < nused; i++) seen |= !strcmp(used[i], u);
+        if (!seen && nused < 64) used[nused++] = u;
+    }
+    printf("  <UnitDefinitions>\n");
+    for (i = 0; i < nused; i++) {
+        const UnitDef *d = find_unit(used[i]);
+        printf("    <Unit name=\"%s\">", used[i]);
+        if (d) {
+            printf("<BaseUnit");
+            if (d->kg) printf(" kg=\"%d\"", d->kg);
+            if (d->m) printf(" m=\"%d\"", d->m);
+            if (d->s) printf(" s=\"%d\"", d->s);
+            if (d->A) printf(" A=\"%d\"", d->A);
+            if (d->rad) printf(" rad=\"%d\"", d->rad);
+            if (d->factor != 1) printf(" factor=\"%g\"", d->factor);
+            printf("/>");
+        } else {
+            fprintf(stderr, "describe: unit '%s' has no SI definition in describe.c\n", used[i]);
+            return 1;
+        }
+        printf("</Unit>\n");
+    }
+    printf("  </UnitDefinitions>\n");
+
+    printf("  <LogCategories>\n"
+           "    <Category name=\"logEvents\" description=\"Events (mode switches) inside the model\"/>\n"
+           "    <Category name=\"logStatusWarning\" description=\"Warnings\"/>\n"
+           "    <Category name=\"logStatusError\" description=\"Errors: rejected calls and values\"/>\n"
+           "  </LogCategories>\n");
+    printf("  <DefaultExperiment startTime=\"0\" stopTime=\"%g\" stepSize=\"%g\"/>\n", MODEL_DEFAULT_STOP_TIME,
+           MODEL_DEFAULT_STEP_SIZE);
+
+    printf("  <ModelVariables>\n");
+    for (k = 0; k < NUMBER_OF_VARIABLES; k++) {
+        const VarInfo *v = &MODEL_VARS[k];
+        int der = derivative_of(k);
+        printf("    <!-- %d --><ScalarVariable name=\"%s\" valueReference=\"%d\" description=\"", k + 1, v->name, k);
+        xml_escape(v->description);
+        printf("\" causality=\"%s\" variability=\"%s\"", causality_name(v->causality), variability_name(v->variability));
+        if (v->initial != I_NONE && v->causality != C_INPUT) printf(" initial=\"%s\"", initial_name(v->initial));
+        printf(">\n      ");
+        if (v->type == T_REAL) {
+            printf("<Real");
+            if (v->unit && *v->unit) printf(" unit=\"%s\"", v->unit);
+            if (der) printf(" derivative=\"%d\"", der);
+            if (isfinite(v->min)) printf(" min=\"%.17g\"", v->min);
+            if (isfinite(v->max)) printf(" max=\"%.17g\"", v->max);
+            if (has_start(v)) printf(" start=\"%.17g\"", v->start);
+            printf("/>\n");
+        } else if (v->type == T_INTEGER) {
+            printf("<Integer");
+            if (isfinite(v->min)) printf(" min=\"%d\"", (int)v->min);
+            if (isfinite(v->max)) printf(" max=\"%d\"", (int)v->max);
+            if (has_start(v)) printf(" start=\"%d\"", (int)v->start);
+            printf("/>\n");
+        } else {
+            printf("<Boolean");
+            if (has_start(v)) printf(" start=\"%s\"", v->start != 0 ? "true" : "false");
+            printf("/>\n");
+        }
+        printf("    </ScalarVariable>\n");
+    }
+    printf("  </ModelVariables>\n");
+
+    printf("  <ModelStructure>\n    <Outputs>\n");
+    for (k = 0; k < NUMBER_OF_VARIABLES; k++)
+        if (MODEL_VARS[k].causality == C_OUTPUT) printf("      <Unknown index=\"%d\"/>\n", k + 1);
+    printf("    </Outputs>\n    <Derivatives>\n");
+    for (i = 0; i < NX; i++)
+        for (k = 0; k < NUMBER_OF_VARIABLES; k++)
+            if (MODEL_VARS[k].offset == DERIVATIVE_OFFSET[i]) printf("      <Unknown index=\"%d\"/>\n", k + 1);
+    printf("    </Derivatives>\n    <InitialUnknowns>\n");
+    /* FMI 2.0 section 2.2.8: outputs with initial approx/calculated, calculated
+     * parameters, and states and derivatives with initial approx/calculated. */
+    for (k = 0; k < NUMBER_OF_VARIABLES; k++) {
+        const VarInfo *v = &MODEL_VARS[k];
+        int calc = v->initial == I_APPROX || v->initial == I_CALCULATED;
+        if ((v->causality == C_OUTPUT && calc) || v->causality == C_CALCULATED_PARAMETER ||
+            ((is_state(k) || derivative_of(k)) && calc))
+            printf("      <Unknown index=\"%d\"/>\n", k + 1);
+    }
+    printf("    </InitialUnknowns>\n  </ModelStructure>\n");
+    printf("</fmiModelDescription>\n");
+    return 0;
+}

@@ -1,0 +1,128 @@
+/*
+ * The small generic interface between the shared FMI framework and one model.
+ *
+ * A model folder (fmus_src/<Model>/) holds two files:
+ *   variables.h  the model's variables, written once as an X-macro table
+ *                (MODEL_VARIABLES), its continuous states (MODEL_STATES), its
+ *                internal (non-variable) data (ModelInternal) and a few constants.
+ *                The C value references, the flat data struct, the get/set tables
+ *                and modelDescription.xml (fmus_src/framework/describe.c) are all
+ *                generated from that one table, so they cannot disagree.
+ *   model.c      the physics: model_init, model_calculate, model_event_indicators,
+ *                model_event_update, model_validate.
+ *
+ * Everything an instance carries between calls lives in one flat struct without
+ * pointers (ModelData), so FMU state get/set/serialize is a plain copy.
+ */
+#ifndef TRACTION_MODEL_H
+#define TRACTION_MODEL_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <math.h>
+#include <stdio.h>
+
+/* Column values of the variable table. */
+typedef enum { T_REAL, T_INTEGER, T_BOOLEAN } VarType;
+typedef enum { C_PARAMETER, C_CALCULATED_PARAMETER, C_INPUT, C_OUTPUT, C_LOCAL } Causality;
+typedef enum { V_CONSTANT, V_FIXED, V_TUNABLE, V_DISCRETE, V_CONTINUOUS } Variability;
+typedef enum { I_NONE, I_EXACT, I_APPROX, I_CALCULATED } Initial;
+
+#define CTYPE_T_REAL double
+#define CTYPE_T_INTEGER int
+#define CTYPE_T_BOOLEAN int
+
+#include "variables.h"
+
+#ifndef MODEL_NUMBER_OF_EVENT_INDICATORS
+#define MODEL_NUMBER_OF_EVENT_INDICATORS 0
+#endif
+#define NZ MODEL_NUMBER_OF_EVENT_INDICATORS
+
+/* Variables every model has, ahead of its own: the internal solver step of the
+ * Co-Simulation interface (fixed-step Dormand-Prince, ode5). */
+#define FRAMEWORK_VARIABLES(X) \
+    X(T_REAL, solver_step, C_PARAMETER, V_FIXED, I_EXACT, MODEL_SOLVER_STEP, 1e-9, 1.0, "s", \
+      "Fixed internal step of the Co-Simulation Dormand-Prince (ode5) solver; each communication step is split into equal sub-steps no longer than this")
+
+#define ALL_VARIABLES(X) FRAMEWORK_VARIABLES(X) MODEL_VARIABLES(X)
+
+/* Value references: the index of the variable in the table (one enum for all types). */
+typedef enum {
+#define X(type, name, ...) VR_##name,
+    ALL_VARIABLES(X)
+#undef X
+    NUMBER_OF_VARIABLES
+} ValueReference;
+
+/* Number of continuous states. */
+enum {
+#define S(x, der_x) STATE_INDEX_##x,
+    MODEL_STATES(S)
+#undef S
+    NX
+};
+
+/* The flat data of one instance: every variable by name, the model's internals,
+ * and the framework's event bookkeeping. No pointers. */
+typedef struct {
+    double time;
+#define X(type, name, ...) CTYPE_##type name;
+    ALL_VARIABLES(X)
+#undef X
+    ModelInternal in;
+    double next_event_time;        /* time event requested by the model, INFINITY if none */
+    double z_prev[NZ > 0 ? NZ : 1]; /* event indicators after the last accepted step */
+} ModelData;
+
+typedef struct {
+    VarType type;
+    const char *name;
+    Causality causality;
+    Variability variability;
+    Initial initial;
+    double start;
+    double min, max;
+    const char *unit;
+    const char *description;
+    size_t offset;
+} VarInfo;
+
+extern const VarInfo MODEL_VARS[NUMBER_OF_VARIABLES];
+
+/* Offsets of the state and derivative fields (in MODEL_STATES order). */
+extern const size_t STATE_OFFSET[NX > 0 ? NX : 1];
+extern const size_t DERIVATIVE_OFFSET[NX > 0 ? NX : 1];
+
+#define REAL_AT(m, off) (*(double *)((char *)(m) + (off)))
+
+/* ---- implemented by the model (model.c) ---------------------------------------- */
+
+/* Initial discrete modes and internals from parameters and start values. Called when
+ * leaving initialization mode and before outputs are read during initialization, so
+ * it may run more than once and must be idempotent. Must not change states. */
+void model_init(ModelData *m);
+
+/* All algebraic outputs and state derivatives at m->time from states, inputs and
+ * parameters. Called many times per step (solver stages): no side effects beyond the
+ * output/derivative fields. */
+void model_calculate(ModelData *m);
+
+/* NZ event indicators; a sign change triggers model_event_update. */
+void model_event_indicators(const ModelData *m, double z[]);
+
+/* Discrete changes at an event (mode switches, latches). Returns true when it reset
+ * a continuous state. May set m->next_event_time. */
+bool model_event_update(ModelData *m);
+
+/* Checks a value before it is stored into variable vr. Returns NULL when acceptable,
+ * otherwise writes why into msg (size n) and returns msg. Generic checks (NaN, min,
+ * max, causality) are done by the framework already. */
+const char *model_validate(const ModelData *m, ValueReference vr, double value, char *msg, size_t n);
+
+/* ---- provided by the framework (solver.c) --------------------------------------- */
+
+/* One fixed Dormand-Prince 5(4) step of length h, 5th-order solution (ode5). */
+void solver_dopri5_step(ModelData *m, double h);
+
+#endif

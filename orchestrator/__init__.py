@@ -1,0 +1,6 @@
+"""Railway traction co-simulation: FMI FMUs of a light-rail traction system
+(Uyulan et al. 2017) and a Python master algorithm that steps them."""
+from .fmus import MODEL_IDENTIFIERS, copy_fmus, fmu_dir, fmu_path, fmu_paths
+
+__all__ = ["MODEL_IDENTIFIERS", "copy_fmus", "fmu_dir", "fmu_path", "fmu_paths"]
+__version__ = "0.1.0"

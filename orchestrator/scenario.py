@@ -1,0 +1,370 @@
+"""Scenario files: finding, loading and checking them against the JSON Schema.
+
+A scenario is a JSON document (schema: ``orchestrator/schema/scenario.schema.json``)
+naming the FMUs, their parameters, the connections between them, the signal sources
+the master feeds, the master algorithm and what to record. This module only reads the
+file and checks its structure; the checks that need the FMUs' model descriptions
+(unknown variables, causality, types, units) are in :mod:`orchestrator.system`.
+
+Every problem is reported as a :class:`ScenarioError` naming the file, the JSON path
+(``$.components.motor_1.fmu``) and what is wrong, before anything runs.
+"""
+from __future__ import annotations
+
+import copy
+import json
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+
+from . import fmus
+
+SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / "scenario.schema.json"
+
+_CONNECTION_RE = re.compile(r"^\s*([A-Za-z_]\w*)\.(\S+)\s*->\s*([A-Za-z_]\w*)\.(\S+)\s*$")
+_VARREF_RE = re.compile(r"^([A-Za-z_]\w*)\.(\S+)$")
+
+
+class ScenarioError(Exception):
+    """A scenario that cannot run: names the file, the JSON path and the problem."""
+
+    def __init__(self, file: str | Path, json_path: str, problem: str):
+        self.file = str(file)
+        self.json_path = json_path
+        self.problem = problem
+        super().__init__(f"{self.file}: {json_path}: {problem}")
+
+
+@dataclass(frozen=True)
+class VarRef:
+    """``instance.variable`` as written in a scenario."""
+
+    instance: str
+    variable: str
+
+    def __str__(self) -> str:
+        return f"{self.instance}.{self.variable}"
+
+
+@dataclass
+class ComponentSpec:
+    name: str
+    fmu: str  # as written: a built-in model identifier or a path
+    fmu_path: Path
+    interface: str = "auto"
+    parameters: dict[str, Any] = field(default_factory=dict)
+    start_values: dict[str, Any] = field(default_factory=dict)
+    overrides: dict[str, Any] = field(default_factory=dict)  # --set: parameter or start value
+    step_multiple: int = 1
+    solver_step_s: float | None = None
+    builtin: bool = False
+
+
+@dataclass
+class ConnectionSpec:
+    source: VarRef
+    target: VarRef
+    json_path: str
+
+
+@dataclass
+class SignalSpec:
+    name: str
+    kind: str  # constant | time_table | track_table
+    targets: list[VarRef]
+    json_path: str
+    unit: str | None = None
+    value: float | int | bool | None = None
+    interpolation: str = "linear"
+    breakpoints: list[float] = field(default_factory=list)  # time_s or position_m
+    values: list[float] = field(default_factory=list)
+    position: VarRef | None = None  # track tables
+
+
+@dataclass
+class Scenario:
+    path: Path
+    name: str
+    description: str
+    start_time_s: float
+    stop_time_s: float
+    components: dict[str, ComponentSpec]
+    connections: list[ConnectionSpec]
+    signals: dict[str, SignalSpec]
+    method: str = "gauss-seidel"
+    step_s: float = 1e-3
+    order: list[str] | None = None
+    init_iterations: int = 20
+    record: str | list[VarRef] = "outputs"
+    decimation: int = 1
+    plots: list[int] | None = None
+    raw: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of base communication steps from start to stop."""
+        return int(round((self.stop_time_s - self.start_time_s) / self.step_s))
+
+
+def builtin_scenarios() -> dict[str, Path]:
+    """Shipped scenarios, by name."""
+    return {p.stem: p for p in sorted(SCENARIO_DIR.glob("*.json"))}
+
+
+def resolve_scenario_path(scenario: str | Path) -> Path:
+    """A built-in scenario name (``paper1``) or a path to a JSON file."""
+    builtin = builtin_scenarios()
+    if isinstance(scenario, str) and scenario in builtin:
+        return builtin[scenario]
+    path = Path(scenario).expanduser()
+    if not path.is_file():
+        raise ScenarioError(
+            path, "$",
+            "no such scenario file; built-in scenarios are " + ", ".join(builtin),
+        )
+    return path.resolve()
+
+
+def load_schema() -> dict:
+    with open(SCHEMA_PATH, encoding="utf-8") as f:
+        return json.load(f)
+
+
+def _json_path(parts) -> str:
+    out = "$"
+    for p in parts:
+        out += f"[{p}]" if isinstance(p, int) else f".{p}"
+    return out
+
+
+def _schema_error_message(err: jsonschema.ValidationError) -> tuple[str, str]:
+    """(json path, problem) of the most specific schema violation."""
+    # A signal fails 'oneOf' as a whole: report the branch its 'type' asks for.
+    if err.validator == "oneOf" and isinstance(err.instance, dict) and err.context:
+        branches = {"constant": 0, "time_table": 1, "track_table": 2}
+        declared = err.instance.get("type")
+        if declared in branches:
+            sub = [e for e in err.context if e.relative_schema_path[0] == branches[declared]]
+            if sub:
+                return _schema_error_message(jsonschema.exceptions.best_match(sub))
+        elif "to" in err.instance or "type" in err.instance:
+            return (_json_path(err.absolute_path) + ".type",
+                    f"unknown signal type {declared!r}; expected constant, time_table or track_table")
+    path = _json_path(err.absolute_path)
+    if err.validator == "additionalProperties" and isinstance(err.instance, dict):
+        allowed = err.schema.get("properties", {})
+        extra = [k for k in err.instance if k not in allowed]
+        if extra:
+            return (f"{path}.{extra[0]}",
+                    f"unknown key {extra[0]!r}; allowed keys here: " + ", ".join(allowed))
+    return path, err.message
+
+
+def check_schema(doc: Any, file: str | Path) -> None:
+    """Raise ScenarioError for the first violation of the scenario JSON Schema."""
+    validator = jsonschema.Draft202012Validator(load_schema())
+    errors = sorted(validator.iter_errors(doc), key=lambda e: (len(e.absolute_path), e.path))
+    if errors:
+        best = jsonschema.exceptions.best_match(errors)
+        path, problem = _schema_error_message(best)
+        raise ScenarioError(file, path, problem)
+
+
+def read_json(path: Path) -> dict:
+    try:
+        with open(path, encoding="utf-8") as f:
+            return json.load(f)
+    except json.JSONDecodeError as e:
+        raise ScenarioError(path, "$", f"not valid JSON: {e.msg} at line {e.lineno} column {e.colno}")
+
+
+def parse_varref(text: str, file: Path, json_path: str) -> VarRef:
+    m = _VARREF_RE.match(text.strip())
+    if not m:
+        raise ScenarioError(file, json_path, f"{text!r} is not of the form 'instance.variable'")
+    return VarRef(m.group(1), m.group(2))
+
+
+def parse_connection(text: str, file: Path, json_path: str) -> tuple[VarRef, VarRef]:
+    m = _CONNECTION_RE.match(text)
+    if not m:
+        raise ScenarioError(file, json_path,
+                            f"{text!r} is not of the form 'instance.output -> instance.input'")
+    return VarRef(m.group(1), m.group(2)), VarRef(m.group(3), m.group(4))
+
+
+def parse_override(text: str) -> tuple[str, str, Any]:
+    """``component.param=value`` (value parsed as JSON when it can be) -> parts."""
+    if "=" not in text:
+        raise ValueError(f"--set {text!r}: expected component.parameter=value")
+    lhs, rhs = text.split("=", 1)
+    m = _VARREF_RE.match(lhs.strip())
+    if not m:
+        raise ValueError(f"--set {text!r}: expected component.parameter=value")
+    try:
+        value = json.loads(rhs)
+    except json.JSONDecodeError:
+        value = rhs
+    return m.group(1), m.group(2), value
+
+
+def _resolve_fmu(spec: str, scenario_path: Path, json_path: str) -> tuple[Path, bool]:
+    if spec in fmus.MODEL_IDENTIFIERS:
+        try:
+            return fmus.fmu_path(spec), True
+        except FileNotFoundError as e:
+            raise ScenarioError(scenario_path, json_path, str(e)) from None
+    path = Path(spec).expanduser()
+    if not path.is_absolute():
+        path = scenario_path.parent / path
+    if not path.is_file():
+        raise ScenarioError(
+            scenario_path, json_path,
+            f"FMU file {spec!r} not found (looked at {path}); built-in FMUs are "
+            + ", ".join(fmus.MODEL_IDENTIFIERS),
+        )
+    return path.resolve(), False
+
+
+def _check_times(doc: dict, file: Path) -> None:
+    start, stop = doc["start_time_s"], doc["stop_time_s"]
+    if stop <= start:
+        raise ScenarioError(file, "$.stop_time_s", f"stop time {stop} s is not after start time {start} s")
+    step = doc.get("algorithm", {}).get("step_s", 1e-3)
+    n = (stop - start) / step
+    if n < 1:
+        raise ScenarioError(file, "$.algorithm.step_s", f"step {step} s is longer than the run ({stop - start} s)")
+    if abs(n - round(n)) > 1e-6 * max(1.0, n):
+        raise ScenarioError(file, "$.algorithm.step_s",
+                            f"the run ({stop - start} s) is not a whole number of steps of {step} s")
+
+
+def _parse_signal(name: str, sig: dict, file: Path) -> SignalSpec:
+    jp = f"$.signals.{name}"
+    targets = [parse_varref(t, file, f"{jp}.to[{i}]") for i, t in enumerate(sig["to"])]
+    spec = SignalSpec(name=name, kind=sig["type"], targets=targets, json_path=jp, unit=sig.get("unit"))
+    if spec.kind == "constant":
+        spec.value = sig["value"]
+        spec.interpolation = "step"
+        return spec
+    key = "time_s" if spec.kind == "time_table" else "position_m"
+    xs, vs = sig[key], sig["values"]
+    if len(xs) != len(vs):
+        raise ScenarioError(file, f"{jp}.values",
+                            f"{len(vs)} values for {len(xs)} breakpoints in {key}; they must be as many")
+    for i in range(1, len(xs)):
+        if xs[i] < xs[i - 1]:
+            raise ScenarioError(file, f"{jp}.{key}[{i}]",
+                                f"breakpoints must not decrease ({xs[i]} after {xs[i - 1]})")
+    spec.breakpoints, spec.values = [float(x) for x in xs], list(vs)
+    spec.interpolation = sig.get("interpolation", "linear" if spec.kind == "time_table" else "step")
+    if spec.kind == "track_table":
+        spec.position = parse_varref(sig["position"], file, f"{jp}.position")
+    return spec
+
+
+def parse_scenario(doc: dict, path: Path) -> Scenario:
+    """Build a Scenario from a schema-valid document (resolving FMU paths)."""
+    check_schema(doc, path)
+    _check_times(doc, path)
+    components: dict[str, ComponentSpec] = {}
+    for name, c in doc["components"].items():
+        jp = f"$.components.{name}"
+        fmu_path, builtin = _resolve_fmu(c["fmu"], path, f"{jp}.fmu")
+        components[name] = ComponentSpec(
+            name=name, fmu=c["fmu"], fmu_path=fmu_path, builtin=builtin,
+            interface=c.get("interface", "auto"),
+            parameters=dict(c.get("parameters", {})),
+            start_values=dict(c.get("start_values", {})),
+            overrides=dict(c.get("_overrides", {})),
+            step_multiple=c.get("step_multiple", 1),
+            solver_step_s=c.get("solver_step_s"),
+        )
+    connections = []
+    for i, text in enumerate(doc.get("connections", [])):
+        jp = f"$.connections[{i}]"
+        src, dst = parse_connection(text, path, jp)
+        connections.append(ConnectionSpec(src, dst, jp))
+    signals = {n: _parse_signal(n, s, path) for n, s in doc.get("signals", {}).items()}
+    alg = doc.get("algorithm", {})
+    rec = doc.get("recording", {})
+    record = rec.get("variables", "outputs")
+    if record != "outputs":
+        record = [parse_varref(v, path, f"$.recording.variables[{i}]") for i, v in enumerate(record)]
+    return Scenario(
+        path=path, name=doc.get("name", path.stem), description=doc.get("description", ""),
+        start_time_s=float(doc["start_time_s"]), stop_time_s=float(doc["stop_time_s"]),
+        components=components, connections=connections, signals=signals,
+        method=alg.get("method", "gauss-seidel"), step_s=float(alg.get("step_s", 1e-3)),
+        order=alg.get("order"), init_iterations=alg.get("init_iterations", 20),
+        record=record, decimation=rec.get("decimation", 1), plots=doc.get("plots"), raw=doc,
+    )
+
+
+def apply_options(doc: dict, overrides: list[str] | dict | None = None,
+                  algorithm: str | None = None, step_s: float | None = None,
+                  stop_time_s: float | None = None, file: Path | str = "<scenario>") -> dict:
+    """A copy of the document with command-line style options applied.
+
+    ``overrides`` are ``component.name=value`` strings (or a ``{"component.name": value}``
+    dict); whether ``name`` is a parameter or a start value is decided once the FMU's
+    model description is read.
+    """
+    doc = copy.deepcopy(doc)
+    items: list[tuple[str, str, Any]] = []
+    if isinstance(overrides, dict):
+        for k, v in overrides.items():
+            inst, _, var = k.partition(".")
+            items.append((inst, var, v))
+    else:
+        for text in overrides or []:
+            try:
+                items.append(parse_override(text))
+            except ValueError as e:
+                raise ScenarioError(file, "--set", str(e)) from None
+    comps = doc.get("components", {})
+    for inst, var, value in items:
+        if inst not in comps:
+            raise ScenarioError(file, f"--set {inst}.{var}",
+                                f"no component {inst!r}; components are " + ", ".join(comps))
+        comps[inst].setdefault("_overrides", {})[var] = value
+    if algorithm is not None:
+        doc.setdefault("algorithm", {})["method"] = algorithm
+    if step_s is not None:
+        doc.setdefault("algorithm", {})["step_s"] = step_s
+    if stop_time_s is not None:
+        doc["stop_time_s"] = stop_time_s
+    return doc
+
+
+def load_scenario(scenario: str | Path | dict, overrides=None, algorithm: str | None = None,
+                  step_s: float | None = None, stop_time_s: float | None = None,
+                  base_dir: str | Path | None = None) -> Scenario:
+    """Load and structurally check a scenario (built-in name, path, or dict).
+
+    A dict is taken as a scenario document whose relative FMU paths are relative to
+    ``base_dir`` (default: the current directory).
+    """
+    if isinstance(scenario, dict):
+        path = Path(base_dir or Path.cwd()).resolve() / "<dict>.json"
+        doc = scenario
+    else:
+        path = resolve_scenario_path(scenario)
+        doc = read_json(path)
+    if not isinstance(doc, dict):
+        raise ScenarioError(path, "$", "a scenario must be a JSON object")
+    # Overrides are kept out of the schema check (the '_overrides' key is internal).
+    opts = apply_options(doc, overrides, algorithm, step_s, stop_time_s, file=path)
+    stripped = copy.deepcopy(opts)
+    for c in stripped.get("components", {}).values():
+        if isinstance(c, dict):
+            c.pop("_overrides", None)
+    check_schema(stripped, path)
+    sc = parse_scenario(stripped, path)
+    for name, c in opts["components"].items():
+        sc.components[name].overrides = dict(c.get("_overrides", {}))
+    return sc

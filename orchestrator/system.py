@@ -1,0 +1,430 @@
+"""The system to simulate: components (FMUs), connections, signal feeds, checked.
+
+:func:`build_system` reads every FMU's modelDescription.xml and checks the scenario
+against it before anything runs: FMI version and usable interface, unknown variables,
+parameters vs start values, output->input direction, inputs fed twice, type and unit
+agreement. Each problem raises :class:`~orchestrator.scenario.ScenarioError` naming the
+file, the JSON path and what is wrong. Unconnected inputs are a warning.
+
+It also derives the Gauss-Seidel stepping order from the connection graph, respecting
+direct feedthrough (ModelStructure/Outputs dependencies).
+"""
+from __future__ import annotations
+
+import logging
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import fmpy
+from fmpy.model_description import ModelDescription, read_model_description
+
+from .scenario import ComponentSpec, Scenario, ScenarioError, SignalSpec, VarRef
+
+log = logging.getLogger(__name__)
+
+#: FMI type names (2.0 and 3.0) -> the master's value kinds.
+_KINDS = {
+    "Real": "real", "Float64": "real", "Float32": "real",
+    "Integer": "integer", "Enumeration": "integer", "Int32": "integer", "Int16": "integer",
+    "Int8": "integer", "UInt32": "integer", "UInt16": "integer", "UInt8": "integer",
+    "Int64": "integer", "UInt64": "integer",
+    "Boolean": "boolean", "String": "string", "Binary": "binary", "Clock": "clock",
+}
+EXCHANGEABLE_KINDS = ("real", "integer", "boolean")
+
+
+@dataclass
+class Variable:
+    component: str
+    name: str
+    vr: int
+    kind: str  # real | integer | boolean | string | ...
+    fmi_type: str
+    causality: str
+    variability: str
+    initial: str | None
+    unit: str | None
+    start: str | None
+    description: str
+
+    @property
+    def ref(self) -> str:
+        return f"{self.component}.{self.name}"
+
+
+@dataclass
+class Component:
+    name: str
+    spec: ComponentSpec
+    md: ModelDescription
+    fmi_major: int
+    interface: str  # "cs" or "me"
+    variables: dict[str, Variable]
+    #: output name -> names of the inputs it depends on directly (feedthrough)
+    feedthrough: dict[str, set[str]]
+    #: (variable, value) set before initialization, parameters and start values
+    settings: list[tuple[Variable, Any]] = field(default_factory=list)
+
+    @property
+    def step_multiple(self) -> int:
+        return self.spec.step_multiple
+
+    def outputs(self, kind: str | None = None) -> list[Variable]:
+        return [v for v in self.variables.values()
+                if v.causality == "output" and (kind is None or v.kind == kind)]
+
+    def inputs(self) -> list[Variable]:
+        return [v for v in self.variables.values() if v.causality == "input"]
+
+
+@dataclass
+class Connection:
+    source: Variable
+    target: Variable
+
+
+@dataclass
+class SignalFeed:
+    spec: SignalSpec
+    targets: list[Variable]
+    kind: str  # kind of the targets
+    position: Variable | None = None  # track tables: the position output
+
+
+@dataclass
+class System:
+    scenario: Scenario
+    components: dict[str, Component]
+    connections: list[Connection]
+    signals: list[SignalFeed]
+    order: list[str]  # Gauss-Seidel order (also the initialization sweep order)
+    record: list[Variable]
+    warnings: list[str] = field(default_factory=list)
+
+    def feeder_of(self, target: Variable) -> Connection | SignalFeed | None:
+        for c in self.connections:
+            if c.target is target:
+                return c
+        for s in self.signals:
+            if any(t is target for t in s.targets):
+                return s
+        return None
+
+
+# ---------------------------------------------------------------------------------
+# reading one FMU
+
+
+def _unit_of(v) -> str | None:
+    if v.unit:
+        return v.unit
+    if v.declaredType is not None and v.declaredType.unit:
+        return v.declaredType.unit
+    return None
+
+
+def _has_binary(fmu_path: Path, md: ModelDescription, model_identifier: str) -> bool:
+    with zipfile.ZipFile(fmu_path) as z:
+        names = set(z.namelist())
+    if md.fmiMajorVersion == 3:
+        folder = f"binaries/{fmpy.platform_tuple}/"
+    else:
+        folder = f"binaries/{fmpy.platform}/"
+    return f"{folder}{model_identifier}{fmpy.sharedLibraryExtension}" in names
+
+
+def read_component(spec: ComponentSpec, file: Path) -> Component:
+    """Model description of one component, checked to be drivable by this master."""
+    jp = f"$.components.{spec.name}.fmu"
+    try:
+        md = read_model_description(str(spec.fmu_path), validate=False)
+    except Exception as e:  # fmpy raises plain Exceptions for broken archives
+        raise ScenarioError(file, jp, f"{spec.fmu_path} is not a readable FMU: {e}") from None
+    version = md.fmiVersion or "?"
+    if not (version.startswith("2.") or version.startswith("3.")):
+        raise ScenarioError(file, jp, f"{spec.fmu_path.name} is FMI {version}; the master drives FMI 2.0 and 3.0 FMUs only")
+    wanted = spec.interface
+    offers = [i for i, x in (("cs", md.coSimulation), ("me", md.modelExchange)) if x is not None]
+    if wanted == "co-simulation":
+        candidates = ["cs"]
+    elif wanted == "model-exchange":
+        candidates = ["me"]
+    else:
+        candidates = ["cs", "me"]
+    interface = None
+    for c in candidates:
+        if c not in offers:
+            continue
+        mi = (md.coSimulation if c == "cs" else md.modelExchange).modelIdentifier
+        if _has_binary(spec.fmu_path, md, mi):
+            interface = c
+            break
+    if interface is None:
+        names = {"cs": "Co-Simulation", "me": "Model Exchange"}
+        offered = ", ".join(names[o] for o in offers) or "no interface"
+        raise ScenarioError(
+            file, jp,
+            f"{spec.fmu_path.name} has no interface the master can drive here "
+            f"(asked for {wanted}; it offers {offered}; a binary for {fmpy.platform} is needed)",
+        )
+    if md.fmiMajorVersion == 3 and interface == "me":
+        raise ScenarioError(file, jp, f"{spec.fmu_path.name}: FMI 3.0 Model Exchange is not supported; use its Co-Simulation interface")
+    variables = {}
+    for v in md.modelVariables:
+        variables[v.name] = Variable(
+            component=spec.name, name=v.name, vr=v.valueReference, kind=_KINDS.get(v.type, v.type),
+            fmi_type=v.type, causality=v.causality, variability=v.variability, initial=v.initial,
+            unit=_unit_of(v), start=v.start, description=v.description or "",
+        )
+    inputs = {v.name for v in md.modelVariables if v.causality == "input"}
+    feedthrough = {}
+    for u in md.outputs:
+        if u.dependencies is None:  # absent: depends on everything (FMI 2.0 3.2.6)
+            deps = set(inputs)
+        else:
+            deps = {d.name for d in u.dependencies if d.name in inputs}
+        feedthrough[u.variable.name] = deps
+    for v in md.modelVariables:
+        if v.causality == "output" and v.name not in feedthrough:
+            feedthrough[v.name] = set(inputs)
+    return Component(spec.name, spec, md, md.fmiMajorVersion, interface, variables, feedthrough)
+
+
+# ---------------------------------------------------------------------------------
+# checks
+
+
+def _lookup(components: dict[str, Component], ref: VarRef, file: Path, jp: str) -> Variable:
+    comp = components.get(ref.instance)
+    if comp is None:
+        raise ScenarioError(file, jp, f"unknown component {ref.instance!r}; components are " + ", ".join(components))
+    var = comp.variables.get(ref.variable)
+    if var is None:
+        raise ScenarioError(
+            file, jp,
+            f"{comp.spec.fmu_path.name} ({ref.instance}) has no variable {ref.variable!r}",
+        )
+    return var
+
+
+def _check_value_type(var: Variable, value: Any, file: Path, jp: str) -> Any:
+    ok = {
+        "real": isinstance(value, (int, float)) and not isinstance(value, bool),
+        "integer": isinstance(value, int) and not isinstance(value, bool),
+        "boolean": isinstance(value, bool),
+        "string": isinstance(value, str),
+    }.get(var.kind, False)
+    if not ok:
+        raise ScenarioError(file, jp, f"type mismatch: {var.ref} is {var.fmi_type}, got {value!r} ({type(value).__name__})")
+    return float(value) if var.kind == "real" else value
+
+
+def _settable_as(var: Variable) -> str | None:
+    """'parameter', 'start value', or None when the variable cannot be set before init."""
+    if var.variability == "constant":
+        return None
+    if var.causality in ("parameter", "structuralParameter"):
+        return "parameter"
+    if var.causality == "input":
+        return "start value"
+    if var.causality in ("output", "local") and var.initial in ("exact", "approx"):
+        return "start value"
+    return None
+
+
+def _collect_settings(comp: Component, file: Path) -> None:
+    spec = comp.spec
+    base = f"$.components.{spec.name}"
+    entries = [(n, v, f"{base}.parameters.{n}", "parameter") for n, v in spec.parameters.items()]
+    entries += [(n, v, f"{base}.start_values.{n}", "start value") for n, v in spec.start_values.items()]
+    entries += [(n, v, f"--set {spec.name}.{n}", None) for n, v in spec.overrides.items()]
+    settings: dict[str, tuple[Variable, Any]] = {}
+    for name, value, jp, asked in entries:
+        var = comp.variables.get(name)
+        if var is None:
+            raise ScenarioError(file, jp, f"{spec.fmu_path.name} ({spec.name}) has no variable {name!r}")
+        can = _settable_as(var)
+        if can is None:
+            raise ScenarioError(file, jp, f"{var.ref} cannot be set (causality {var.causality}, "
+                                          f"variability {var.variability}, initial {var.initial})")
+        if asked is not None and asked != can:
+            where = "parameters" if can == "parameter" else "start_values"
+            raise ScenarioError(file, jp, f"{var.ref} is not a {asked} (causality {var.causality}); put it under {where}")
+        settings[name] = (var, _check_value_type(var, value, file, jp))
+    comp.settings = list(settings.values())
+
+
+def _check_connection(src: Variable, dst: Variable, file: Path, jp: str) -> None:
+    text = f"{src.ref} -> {dst.ref}"
+    if src.causality == "input" and dst.causality == "input":
+        raise ScenarioError(file, jp, f"{text} connects two inputs; the left side must be an output")
+    if src.causality == "output" and dst.causality == "output":
+        raise ScenarioError(file, jp, f"{text} connects two outputs; the right side must be an input")
+    if src.causality != "output":
+        raise ScenarioError(file, jp, f"{text}: {src.ref} is not an output (causality {src.causality})")
+    if dst.causality != "input":
+        raise ScenarioError(file, jp, f"{text}: {dst.ref} is not an input (causality {dst.causality})")
+    if src.kind not in EXCHANGEABLE_KINDS:
+        raise ScenarioError(file, jp, f"{text}: {src.fmi_type} variables cannot be exchanged")
+    if src.kind != dst.kind:
+        raise ScenarioError(file, jp, f"type mismatch: {src.ref} is {src.fmi_type}, {dst.ref} is {dst.fmi_type}")
+    if src.unit and dst.unit and src.unit != dst.unit:
+        raise ScenarioError(file, jp, f"unit mismatch: {src.ref} is in {src.unit!r}, {dst.ref} in {dst.unit!r}")
+
+
+def _check_signal(sig: SignalSpec, components: dict[str, Component], file: Path) -> SignalFeed:
+    targets = []
+    for i, ref in enumerate(sig.targets):
+        jp = f"{sig.json_path}.to[{i}]"
+        var = _lookup(components, ref, file, jp)
+        if var.causality != "input":
+            raise ScenarioError(file, jp, f"signal {sig.name} feeds {var.ref}, which is not an input (causality {var.causality})")
+        if var.kind not in EXCHANGEABLE_KINDS:
+            raise ScenarioError(file, jp, f"signal {sig.name}: {var.fmi_type} inputs cannot be fed")
+        if sig.unit and var.unit and sig.unit != var.unit:
+            raise ScenarioError(file, jp, f"unit mismatch: signal {sig.name} is in {sig.unit!r}, {var.ref} in {var.unit!r}")
+        targets.append(var)
+    kinds = {t.kind for t in targets}
+    if len(kinds) > 1:
+        raise ScenarioError(file, f"{sig.json_path}.to", f"type mismatch: signal {sig.name} feeds inputs of different types ({', '.join(sorted(kinds))})")
+    kind = kinds.pop()
+    if kind in ("integer", "boolean"):
+        values = [sig.value] if sig.kind == "constant" else sig.values
+        for j, v in enumerate(values):
+            ok = (isinstance(v, bool) or v in (0, 1)) if kind == "boolean" else (
+                isinstance(v, int) and not isinstance(v, bool)) or (isinstance(v, float) and v.is_integer())
+            if not ok:
+                key = "value" if sig.kind == "constant" else f"values[{j}]"
+                raise ScenarioError(file, f"{sig.json_path}.{key}",
+                                    f"type mismatch: signal {sig.name} feeds {kind} input(s) and {v!r} is not a whole number")
+        if sig.kind != "constant" and sig.interpolation != "step":
+            raise ScenarioError(file, f"{sig.json_path}.interpolation",
+                                f"signal {sig.name} feeds {kind} input(s): interpolation must be 'step'")
+    elif sig.kind == "constant" and isinstance(sig.value, bool):
+        raise ScenarioError(file, f"{sig.json_path}.value", f"type mismatch: signal {sig.name} feeds Real input(s) and {sig.value!r} is a Boolean")
+    feed = SignalFeed(sig, targets, kind)
+    if sig.kind == "track_table":
+        jp = f"{sig.json_path}.position"
+        pos = _lookup(components, sig.position, file, jp)
+        if pos.causality != "output" or pos.kind != "real":
+            raise ScenarioError(file, jp, f"track position {pos.ref} must be a Real output (it is {pos.fmi_type}, causality {pos.causality})")
+        if pos.unit and pos.unit != "m":
+            raise ScenarioError(file, jp, f"unit mismatch: track position {pos.ref} is in {pos.unit!r}, expected 'm'")
+        feed.position = pos
+    return feed
+
+
+def _recorded_variables(sc: Scenario, components: dict[str, Component], file: Path) -> list[Variable]:
+    if sc.record == "outputs":
+        out = []
+        for comp in components.values():
+            out += [v for v in comp.outputs() if v.kind in EXCHANGEABLE_KINDS]
+            out += [v for v in comp.inputs() if v.kind in EXCHANGEABLE_KINDS]
+        return out
+    out = []
+    for i, ref in enumerate(sc.record):
+        var = _lookup(components, ref, file, f"$.recording.variables[{i}]")
+        if var.kind not in EXCHANGEABLE_KINDS:
+            raise ScenarioError(file, f"$.recording.variables[{i}]", f"{var.ref} is {var.fmi_type}; only Real, Integer and Boolean variables are recorded")
+        if var not in out:
+            out.append(var)
+    return out
+
+
+# ---------------------------------------------------------------------------------
+# ordering
+
+
+def gauss_seidel_order(names: list[str], edges: list[tuple[str, str, bool]]) -> tuple[list[str], list[str]]:
+    """Stepping order of components from the connection graph.
+
+    ``edges`` are ``(source, target, feedthrough)``: ``feedthrough`` is True when the
+    target input feeds one of the target's outputs directly, so the source must be
+    stepped before the target. Edges without feedthrough are followed where the
+    graph allows (a cycle of them is broken where the fewest predecessors are still
+    waiting, ties in declaration order). A cycle of feedthrough edges is an
+    algebraic loop: broken the same way, with a warning. Returns (order, warnings).
+    """
+    strong = {n: set() for n in names}
+    weak = {n: set() for n in names}
+    for s, t, ft in edges:
+        if s == t:
+            continue
+        (strong if ft else weak)[t].add(s)
+    order: list[str] = []
+    warnings: list[str] = []
+    done: set[str] = set()
+    while len(order) < len(names):
+        pending = [n for n in names if n not in done]
+        ready = [n for n in pending if strong[n] <= done]
+        if not ready:
+            n = min(pending, key=lambda n: (len(strong[n] - done), names.index(n)))
+            warnings.append(f"algebraic loop through direct feedthrough; {n} is stepped with inputs from the previous step")
+            ready = [n]
+        best = min(ready, key=lambda n: (len((weak[n] | strong[n]) - done), names.index(n)))
+        order.append(best)
+        done.add(best)
+    return order, warnings
+
+
+def _edges(components: dict[str, Component], connections: list[Connection]) -> list[tuple[str, str, bool]]:
+    edges = []
+    for c in connections:
+        dst = components[c.target.component]
+        ft = any(c.target.name in deps for deps in dst.feedthrough.values())
+        edges.append((c.source.component, c.target.component, ft))
+    return edges
+
+
+def _check_order(sc: Scenario, names: list[str]) -> list[str]:
+    order = sc.order
+    if sorted(order) != sorted(names):
+        raise ScenarioError(sc.path, "$.algorithm.order",
+                            f"order must list every component exactly once ({', '.join(names)}); got {', '.join(order)}")
+    return list(order)
+
+
+# ---------------------------------------------------------------------------------
+
+
+def build_system(sc: Scenario) -> System:
+    """Read the FMUs and check the scenario against them (no FMU is instantiated)."""
+    file = sc.path
+    components = {name: read_component(spec, file) for name, spec in sc.components.items()}
+    for comp in components.values():
+        _collect_settings(comp, file)
+    fed: dict[str, str] = {}  # target ref -> json path of its feeder
+
+    def mark_fed(var: Variable, jp: str) -> None:
+        if var.ref in fed:
+            raise ScenarioError(file, jp, f"input {var.ref} is fed twice (also by {fed[var.ref]})")
+        fed[var.ref] = jp
+
+    connections = []
+    for cs in sc.connections:
+        src = _lookup(components, cs.source, file, cs.json_path)
+        dst = _lookup(components, cs.target, file, cs.json_path)
+        _check_connection(src, dst, file, cs.json_path)
+        mark_fed(dst, cs.json_path)
+        connections.append(Connection(src, dst))
+    signals = []
+    for sig in sc.signals.values():
+        feed = _check_signal(sig, components, file)
+        for i, t in enumerate(feed.targets):
+            mark_fed(t, f"{sig.json_path}.to[{i}]")
+        signals.append(feed)
+    record = _recorded_variables(sc, components, file)
+    names = list(components)
+    if sc.order:
+        order, order_warnings = _check_order(sc, names), []
+    else:
+        order, order_warnings = gauss_seidel_order(names, _edges(components, connections))
+    warnings = list(order_warnings)
+    unconnected = [v.ref for comp in components.values() for v in comp.inputs() if v.ref not in fed]
+    if unconnected:
+        warnings.append("unconnected inputs (they keep their start values): " + ", ".join(unconnected))
+    for w in warnings:
+        log.warning("%s: %s", file, w)
+    return System(sc, components, connections, signals, order, record, warnings)
