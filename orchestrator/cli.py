@@ -1,10 +1,26 @@
-"""Command line: a thin layer over the Python API."""
+"""Command line: a thin layer over the Python API.
+
+    python -m orchestrator run SCENARIO [--out DIR] [--set comp.param=value ...]
+                                        [--algorithm jacobi|gauss-seidel] [--step S]
+    python -m orchestrator validate SCENARIO
+    python -m orchestrator list
+    python -m orchestrator fmus [--copy DIR] [MODEL ...]
+
+SCENARIO is a built-in scenario name (see ``list``) or a path to a scenario JSON.
+Exit codes: 0 success, 1 the run stopped early (results marked INCOMPLETE),
+2 a bad scenario or command line (nothing written).
+"""
 from __future__ import annotations
 
 import argparse
+import json
+import logging
 import sys
+from pathlib import Path
 
 from . import fmus
+
+EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
 def _cmd_fmus(args: argparse.Namespace) -> int:
@@ -14,12 +30,108 @@ def _cmd_fmus(args: argparse.Namespace) -> int:
     else:
         for m in args.model or fmus.MODEL_IDENTIFIERS:
             print(f"{m}\t{fmus.fmu_path(m)}")
-    return 0
+    return EXIT_OK
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    from fmpy.model_description import read_model_description
+
+    from .scenario import builtin_scenarios, read_json
+
+    print("Built-in scenarios:")
+    for name, path in builtin_scenarios().items():
+        doc = read_json(path)
+        print(f"  {name:<12} {doc.get('description', '').splitlines()[0] if doc.get('description') else ''}")
+    print("\nBuilt-in FMUs:")
+    for m in fmus.MODEL_IDENTIFIERS:
+        try:
+            path = fmus.fmu_path(m)
+        except FileNotFoundError as e:
+            print(f"  {m}: not built ({e})")
+            continue
+        md = read_model_description(str(path), validate=False)
+        print(f"  {m}  ({path})")
+        if args.brief:
+            continue
+        for causality in ("input", "output", "parameter"):
+            vs = [v for v in md.modelVariables if v.causality == causality]
+            if not vs:
+                continue
+            print(f"    {causality}s:")
+            for v in vs:
+                unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
+                start = f" = {v.start}" if v.start is not None and causality == "parameter" else ""
+                print(f"      {v.name:<22} {v.type:<8} [{unit}]{start}  {(v.description or '')[:70]}")
+    return EXIT_OK
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from .api import validate
+
+    warnings = validate(args.scenario, overrides=args.set, algorithm=args.algorithm, step_s=args.step)
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    print(f"{args.scenario}: OK")
+    return EXIT_OK
+
+
+def _default_out_dir(scenario: str) -> Path:
+    return Path("results") / Path(scenario).stem
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .api import run
+
+    out = Path(args.out) if args.out else _default_out_dir(args.scenario)
+    result = run(args.scenario, out_dir=out, overrides=args.set, algorithm=args.algorithm, step_s=args.step,
+                 stop_time_s=args.stop, plots=not args.no_plots, progress=not args.quiet)
+    s = result.summary
+    if not args.quiet:
+        keys = ["distance_m", "top_speed_m_s", "time_to_standstill_s", "energy_from_line_J",
+                "energy_returned_to_line_J", "energy_balance_residual_relative", "peak_armature_current_A",
+                "min_v_dc_V", "max_v_dc_V", "wall_time_s", "real_time_factor"]
+        for k in keys:
+            if s.get(k) is not None:
+                print(f"{k:<36} {s[k]:.6g}")
+        for cond, st in (s.get("slip_by_rail_condition") or {}).items():
+            print(f"slip[{cond}]".ljust(37) + json.dumps({k: round(v, 5) for k, v in st.items()}))
+        print(f"results in {out}/")
+    if not result.complete:
+        print(f"error: run incomplete: {result.error}", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    return EXIT_OK
+
+
+def _add_scenario_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="built-in scenario name (paper1, realistic1, paper2) or path to a scenario JSON")
+    p.add_argument("--set", action="append", default=[], metavar="COMPONENT.NAME=VALUE",
+                   help="override a parameter or start value (repeatable); VALUE is parsed as JSON")
+    p.add_argument("--algorithm", choices=["jacobi", "gauss-seidel"], help="master algorithm")
+    p.add_argument("--step", type=float, metavar="S", help="base communication step [s]")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m orchestrator", description=__doc__)
+    p = argparse.ArgumentParser(prog="python -m orchestrator", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv: FMU debug messages)")
     sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("run", help="run a scenario and write results and plots")
+    _add_scenario_options(r)
+    r.add_argument("--out", metavar="DIR", help="output folder (default: results/<scenario>)")
+    r.add_argument("--stop", type=float, metavar="T", help="stop time [s] (default: the scenario's)")
+    r.add_argument("--no-plots", action="store_true", help="do not draw the PNG figures")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary print")
+    r.set_defaults(func=_cmd_run)
+
+    v = sub.add_parser("validate", help="check a scenario against its FMUs without running it")
+    _add_scenario_options(v)
+    v.set_defaults(func=_cmd_validate)
+
+    ls = sub.add_parser("list", help="list the built-in scenarios and FMUs with their variables")
+    ls.add_argument("--brief", action="store_true", help="FMU names only")
+    ls.set_defaults(func=_cmd_list)
+
     f = sub.add_parser("fmus", help="print the paths of the built-in FMUs, or copy them")
     f.add_argument("--copy", metavar="DIR", help="copy the .fmu files into DIR")
     f.add_argument("model", nargs="*", help="model identifiers (default: all)")
@@ -27,10 +139,21 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _setup_logging(verbose: int, quiet: bool) -> None:
+    level = logging.ERROR if quiet else (logging.WARNING, logging.INFO, logging.DEBUG)[min(verbose, 2)]
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+
+
 def main(argv: list[str] | None = None) -> int:
+    from .scenario import ScenarioError
+
     args = build_parser().parse_args(argv)
+    _setup_logging(args.verbose, getattr(args, "quiet", False))
     try:
         return args.func(args)
+    except ScenarioError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except (KeyError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import sys
 from pathlib import Path
 
 #: Model identifiers of the FMUs this package builds (DESIGN.md section 3).
@@ -19,11 +20,21 @@ class FMUNotFoundError(FileNotFoundError):
 
 
 def fmu_dir() -> Path:
-    """Folder holding the built-in ``.fmu`` files (``TRACTION_FMU_DIR`` overrides)."""
+    """Folder holding the built-in ``.fmu`` files (``TRACTION_FMU_DIR`` overrides).
+
+    When this module is imported from a source checkout (no FMUs next to it), the
+    installed copy of the package on ``sys.path`` is looked up instead."""
     env = os.environ.get("TRACTION_FMU_DIR")
     if env:
         return Path(env).expanduser().resolve()
-    return Path(__file__).resolve().parent / "fmus"
+    here = Path(__file__).resolve().parent / "fmus"
+    if here.is_dir():
+        return here
+    for entry in sys.path:
+        candidate = Path(entry or ".") / "orchestrator" / "fmus"
+        if candidate.is_dir():
+            return candidate.resolve()
+    return here
 
 
 def fmu_path(model_identifier: str) -> Path:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import zipfile
+from xml.etree import ElementTree
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -135,16 +136,26 @@ def _has_binary(fmu_path: Path, md: ModelDescription, model_identifier: str) -> 
     return f"{folder}{model_identifier}{fmpy.sharedLibraryExtension}" in names
 
 
+def fmi_version(fmu_path: Path) -> str:
+    """The fmiVersion attribute of the FMU's modelDescription.xml."""
+    with zipfile.ZipFile(fmu_path) as z:
+        root = ElementTree.fromstring(z.read("modelDescription.xml"))
+    return root.get("fmiVersion") or "?"
+
+
 def read_component(spec: ComponentSpec, file: Path) -> Component:
     """Model description of one component, checked to be drivable by this master."""
     jp = f"$.components.{spec.name}.fmu"
     try:
-        md = read_model_description(str(spec.fmu_path), validate=False)
-    except Exception as e:  # fmpy raises plain Exceptions for broken archives
+        version = fmi_version(spec.fmu_path)
+    except (zipfile.BadZipFile, KeyError, ElementTree.ParseError, OSError) as e:
         raise ScenarioError(file, jp, f"{spec.fmu_path} is not a readable FMU: {e}") from None
-    version = md.fmiVersion or "?"
     if not (version.startswith("2.") or version.startswith("3.")):
         raise ScenarioError(file, jp, f"{spec.fmu_path.name} is FMI {version}; the master drives FMI 2.0 and 3.0 FMUs only")
+    try:
+        md = read_model_description(str(spec.fmu_path), validate=False)
+    except Exception as e:  # fmpy raises plain Exceptions for broken descriptions
+        raise ScenarioError(file, jp, f"{spec.fmu_path} is not a readable FMU: {e}") from None
     wanted = spec.interface
     offers = [i for i, x in (("cs", md.coSimulation), ("me", md.modelExchange)) if x is not None]
     if wanted == "co-simulation":
@@ -428,3 +439,19 @@ def build_system(sc: Scenario) -> System:
     for w in warnings:
         log.warning("%s: %s", file, w)
     return System(sc, components, connections, signals, order, record, warnings)
+
+
+def parameter_values(system: System) -> dict[str, float]:
+    """'instance.parameter' -> the value the run uses (scenario setting or FMU start)."""
+    out: dict[str, float] = {}
+    for comp in system.components.values():
+        for v in comp.variables.values():
+            if v.causality == "parameter" and v.start is not None:
+                try:
+                    out[v.ref] = float({"true": 1, "false": 0}.get(str(v.start).lower(), v.start))
+                except ValueError:
+                    pass
+        for v, value in comp.settings:
+            if isinstance(value, (int, float, bool)):
+                out[v.ref] = float(value)
+    return out

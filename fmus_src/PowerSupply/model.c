@@ -42,6 +42,7 @@ void model_calculate(ModelData *m) {
     m->i_brake_resistor = i_br;
     m->duty_chopper = duty;
     m->e_capacitor = 0.5 * m->C * m->v_dc * m->v_dc;
+    m->e_inductor = 0.5 * m->L1 * m->i_line * m->i_line;
     m->r_line = r_series;
 }
 

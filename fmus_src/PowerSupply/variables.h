@@ -5,7 +5,7 @@
 #define POWERSUPPLY_VARIABLES_H
 
 #define MODEL_DESCRIPTION "Traction power supply of a light-rail vehicle (Uyulan et al. 2017, section 2.2): DC line with L1/R1, pre-charge of the 18.8 mF filter capacitor through 20.25 Ohm, braking chopper and resistor against overvoltage."
-#define MODEL_SOLVER_STEP 1e-4
+#define MODEL_SOLVER_STEP 2e-5 /* well below L1/(R1+R_pre) = 49 us of the pre-charge */
 #define MODEL_DEFAULT_STOP_TIME 3.0
 #define MODEL_DEFAULT_STEP_SIZE 1e-3
 #define MODEL_NUMBER_OF_EVENT_INDICATORS 0
@@ -36,6 +36,7 @@
     X(T_REAL, i_brake_resistor, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", "Average current through the braking chopper and resistor") \
     X(T_REAL, duty_chopper, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, 0, 1, "1", "Duty cycle of the braking chopper") \
     X(T_REAL, e_capacitor, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "J", "Energy stored in the filter capacitor, C*v_dc^2/2") \
+    X(T_REAL, e_inductor, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "J", "Magnetic energy stored in the line inductance, L1*i_line^2/2") \
     X(T_REAL, r_line, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "Ohm", "Series resistance in the line path now (R1, plus the charging resistor during pre-charge)") \
     X(T_BOOLEAN, contactor_closed, C_OUTPUT, V_DISCRETE, I_CALCULATED, 0, 0, 1, "", "Main contactor closed (pre-charge finished)") \
     X(T_REAL, der_v_dc, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "V/s", "Derivative of v_dc") \

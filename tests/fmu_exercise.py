@@ -1,0 +1,121 @@
+"""Operating points that exercise each FMU on its own (constant inputs, start values),
+shared by the conformance tests. Chosen so every model moves through its dynamics
+within a short stop time: pre-charge in PowerSupply, current and field loops in
+MotorGroup, slip and resistance in VehicleDynamics, the traction loop in
+SlipController."""
+from __future__ import annotations
+
+import ctypes
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Model, FMU2Slave
+
+
+@dataclass
+class Exercise:
+    stop_time: float
+    step: float
+    start_values: dict = field(default_factory=dict)
+    inputs: dict = field(default_factory=dict)   # constant inputs, name -> value
+    outputs: tuple = ()
+
+
+EXERCISES = {
+    "PowerSupply": Exercise(
+        stop_time=1.5, step=1e-3,
+        start_values={"v_dc": 0.0},
+        inputs={"u_line": 750.0, "i_load_1": 0.0, "i_load_2": 0.0},
+        outputs=("v_dc", "i_line", "e_line", "p_line"),
+    ),
+    "MotorGroup": Exercise(
+        stop_time=1.0, step=1e-3,
+        inputs={"v_dc": 750.0, "omega_m": 30.0, "torque_ref": 1500.0},
+        outputs=("torque", "i_a", "i_f", "phi", "e_b", "i_dc"),
+    ),
+    "VehicleDynamics": Exercise(
+        stop_time=2.0, step=1e-3,
+        start_values={"v": 5.0, "omega_w": 5.0 / 0.34},
+        inputs={"torque_1": 800.0, "torque_2": 800.0, "f_brake": 0.0, "gradient": 2.0,
+                "curve_radius": 0.0},
+        outputs=("v", "x", "omega_w", "slip", "mu", "f_adhesion", "f_resistance"),
+    ),
+    "SlipController": Exercise(
+        stop_time=2.0, step=1e-3,
+        inputs={"v_ref": 6.0, "v": 5.0, "omega_w": 5.0 / 0.34, "torque_max": 3000.0},
+        outputs=("torque_ref", "a_ref", "a_meas", "lambda_opt", "slip_error"),
+    ),
+}
+
+
+class Loaded:
+    """An FMU extracted once, with name -> variable lookup."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.md = read_model_description(str(self.path))
+        self.dir = extract(str(self.path), unzipdir=tempfile.mkdtemp(prefix="fmu-"))
+        self.vars = {v.name: v for v in self.md.modelVariables}
+
+    def vr(self, name: str) -> int:
+        return self.vars[name].valueReference
+
+    def slave(self, name: str = "inst") -> FMU2Slave:
+        return FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+
+    def model(self, name: str = "inst") -> FMU2Model:
+        return FMU2Model(guid=self.md.guid, unzipDirectory=self.dir,
+                         modelIdentifier=self.md.modelExchange.modelIdentifier, instanceName=name)
+
+    def set_values(self, fmu, values: dict) -> None:
+        for name, value in values.items():
+            v = self.vars[name]
+            if v.type == "Real":
+                fmu.setReal([v.valueReference], [float(value)])
+            elif v.type == "Integer":
+                fmu.setInteger([v.valueReference], [int(value)])
+            else:
+                fmu.setBoolean([v.valueReference], [bool(value)])
+
+    def cleanup(self) -> None:
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def input_signal(ex: Exercise, md) -> np.ndarray | None:
+    """Constant inputs as the structured array fmpy.simulate_fmu takes."""
+    if not ex.inputs:
+        return None
+    types = {v.name: v.type for v in md.modelVariables}
+    dtype = [("time", np.float64)] + [
+        (n, np.float64 if types[n] == "Real" else np.int32) for n in ex.inputs
+    ]
+    sig = np.zeros(2, dtype=dtype)
+    sig["time"] = [0.0, ex.stop_time]
+    for n, value in ex.inputs.items():
+        sig[n] = value
+    return sig
+
+
+def start_cs(fmu: Loaded, ex: Exercise, name: str = "inst") -> FMU2Slave:
+    """Instantiate and initialize a Co-Simulation instance at the exercise's point."""
+    s = fmu.slave(name)
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    fmu.set_values(s, ex.start_values)
+    fmu.set_values(s, ex.inputs)
+    s.exitInitializationMode()
+    return s
+
+
+def raw(fmu_instance, fname: str):
+    """The raw ctypes function of an fmpy instance (for NULL-argument misuse tests)."""
+    return getattr(fmu_instance.dll, fname)
+
+
+NULL = ctypes.c_void_p(None)
