@@ -55,7 +55,7 @@ def test_archive_layout(model_identifier, fmu_path):
         md = z.read("modelDescription.xml").decode()
     assert f"binaries/linux64/{model_identifier}.so" in names
     assert "sources/model.c" in names and "sources/variables.h" in names
-    for f in ("fmi2.c", "solver.c", "variables.c", "model.h"):
+    for f in ("fmi2.c", "instance.c", "solver.c", "variables.c", "model.h", "instance.h"):
         assert f"sources/{f}" in names
     # no FMI headers shipped: they come from the importer's FMI package
     assert not any(n.startswith("sources/fmi2") and n.endswith(".h") for n in names)

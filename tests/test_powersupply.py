@@ -162,7 +162,7 @@ def test_line_voltage_outside_500_to_900_is_rejected(ps, u, capsys):
 
 
 @pytest.mark.parametrize("name,value", [("C", -0.0188), ("C", 0.0), ("L1", 0.0), ("R1", -0.1),
-                                        ("r_brake", 0.0), ("v_chopper_full", 800.0)])
+                                        ("r_brake", 0.0)])
 def test_bad_parameters_are_rejected(ps, name, value, capsys):
     s = ps.slave()
     s.instantiate()
@@ -175,4 +175,17 @@ def test_bad_parameters_are_rejected(ps, name, value, capsys):
     s.exitInitializationMode()
     s.doStep(0.0, 1e-3)  # the defaults stayed, the instance still works
     assert s.getReal([ps.vr("v_dc")])[0] == pytest.approx(750.0)
+    s.freeInstance()
+
+
+def test_inconsistent_chopper_thresholds_fail_initialization(ps, capsys):
+    s = ps.slave()
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.setReal([ps.vr("v_chopper_full")], [800.0])   # below v_chopper_on = 880 V
+    with pytest.raises(FMICallException):
+        s.exitInitializationMode()
+    out = capsys.readouterr().out
+    assert "v_chopper_full = 800 V must exceed v_chopper_on = 880 V" in out
     s.freeInstance()

@@ -62,12 +62,11 @@ bool model_event_update(ModelData *m) {
 }
 
 const char *model_validate(const ModelData *m, ValueReference vr, double value, char *msg, size_t n) {
-    if (vr == VR_v_chopper_full && value <= m->v_chopper_on) {
-        snprintf(msg, n, "must exceed v_chopper_on = %g V", m->v_chopper_on);
-        return msg;
-    }
-    if (vr == VR_v_chopper_on && value >= m->v_chopper_full) {
-        snprintf(msg, n, "must be below v_chopper_full = %g V", m->v_chopper_full);
+    (void)value;
+    /* Relations between parameters: checked once all are set (end of initialization). */
+    if (vr == NUMBER_OF_VARIABLES && m->v_chopper_full <= m->v_chopper_on) {
+        snprintf(msg, n, "v_chopper_full = %g V must exceed v_chopper_on = %g V", m->v_chopper_full,
+                 m->v_chopper_on);
         return msg;
     }
     return NULL;
