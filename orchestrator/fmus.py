@@ -37,35 +37,44 @@ def fmu_dir() -> Path:
     return here
 
 
-def fmu_path(model_identifier: str) -> Path:
-    """Path of the built-in FMU with this model identifier (e.g. ``"MotorGroup"``)."""
+#: FMI versions the FMUs are built for: 2.0 archives in fmu_dir(), 3.0 in fmu_dir()/fmi3.
+FMI_VERSIONS = (2, 3)
+
+
+def fmu_path(model_identifier: str, fmi_version: int = 2) -> Path:
+    """Path of the built-in FMU with this model identifier (e.g. ``"MotorGroup"``),
+    as an FMI 2.0 (default) or FMI 3.0 archive."""
     if model_identifier not in MODEL_IDENTIFIERS:
         raise KeyError(
             f"unknown built-in FMU {model_identifier!r}; built-in FMUs are "
             + ", ".join(MODEL_IDENTIFIERS)
         )
-    path = fmu_dir() / f"{model_identifier}.fmu"
+    if fmi_version not in FMI_VERSIONS:
+        raise ValueError(f"fmi_version must be 2 or 3, not {fmi_version!r}")
+    folder = fmu_dir() if fmi_version == 2 else fmu_dir() / "fmi3"
+    path = folder / f"{model_identifier}.fmu"
     if not path.is_file():
         raise FMUNotFoundError(
-            f"built-in FMU {model_identifier} not found at {path}: install the package "
-            "with 'pip install .' (which builds the FMUs) or set TRACTION_FMU_DIR to a "
-            "folder of built .fmu files"
+            f"built-in FMI {fmi_version}.0 FMU {model_identifier} not found at {path}: install "
+            "the package with 'pip install .' (which builds the FMUs) or set TRACTION_FMU_DIR "
+            "to a folder of built .fmu files"
         )
     return path
 
 
-def fmu_paths() -> dict[str, Path]:
+def fmu_paths(fmi_version: int = 2) -> dict[str, Path]:
     """Paths of all built-in FMUs, by model identifier."""
-    return {m: fmu_path(m) for m in MODEL_IDENTIFIERS}
+    return {m: fmu_path(m, fmi_version) for m in MODEL_IDENTIFIERS}
 
 
-def copy_fmus(dest: str | os.PathLike, models: list[str] | None = None) -> list[Path]:
+def copy_fmus(dest: str | os.PathLike, models: list[str] | None = None,
+              fmi_version: int = 2) -> list[Path]:
     """Copy built-in FMUs into ``dest`` (created if needed); returns the new paths."""
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     out = []
     for m in models or MODEL_IDENTIFIERS:
-        src = fmu_path(m)
+        src = fmu_path(m, fmi_version)
         target = dest / src.name
         shutil.copy2(src, target)
         out.append(target)

@@ -86,13 +86,14 @@
     X(T_REAL, Jeqv, C_CALCULATED_PARAMETER, V_FIXED, I_CALCULATED, 0, -INF, INF, "kg.m2", "Equivalent inertia at the motor shaft, Jm + Jg + (Jw + Jbr + Jx)/ng^2 (after Eq 10)") \
     X(T_REAL, m_dyn, C_CALCULATED_PARAMETER, V_FIXED, I_CALCULATED, 0, -INF, INF, "kg", "Effective (dynamic) mass of Eq 3 at slip 0") \
     X(T_REAL, f_normal, C_CALCULATED_PARAMETER, V_FIXED, I_CALCULATED, 0, -INF, INF, "N", "Normal load of the adhesion force on the motored wheels (decision 1, normal_load_option)") \
+    X(T_REAL, tau_creep_min, C_CALCULATED_PARAMETER, V_FIXED, I_CALCULATED, 0, -INF, INF, "s", "Smallest time constant of the wheel creep (at |V| <= v_slip_min, steepest rail condition): v_slip_min/(dmu/dlambda(0)*f_normal*(r0^2/(Jeqv*ng^2) + 1/m_stc)); the ode5 solver_step must stay below about 3*tau_creep_min") \
     /* ---- states (initial conditions settable) ---- */ \
     X(T_REAL, v, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "m/s", "Vehicle speed V (state; start value = initial speed)") \
     X(T_REAL, x, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "m", "Distance travelled (state)") \
     X(T_REAL, omega_w, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "rad/s", "Angular speed of the equivalent motored wheelset (state; start value = initial wheel speed)") \
     X(T_REAL, e_motor_in, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Mechanical energy delivered by the motors, integral of Te*omega_m (negative when braking electrically)") \
-    X(T_REAL, e_resistance, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Work against the resistance F_R of Eq 2, integral of f_resistance*v (includes e_potential)") \
-    X(T_REAL, e_potential, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Potential energy gained on gradients, integral of f_grad*v (part of e_resistance)") \
+    X(T_REAL, e_resistance, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Work against the running resistance (rolling, aerodynamic, curve), integral of (f_roll + f_aero + f_curve)*v; the gradient part of F_R is e_potential") \
+    X(T_REAL, e_potential, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Potential energy gained on gradients, integral of f_grad*v") \
     X(T_REAL, e_brake_mech, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy dissipated by the mechanical brake, integral of f_brake_applied*v (= f_brake*|v| outside the stiction band)") \
     X(T_REAL, e_slip, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy dissipated by wheel-rail creep, integral of f_adhesion*(r0*omega_w - v)") \
     X(T_REAL, e_bearing, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy dissipated by the viscous drive friction, integral of Bm*omega_w*omega_m (two-DOF option)") \
@@ -115,7 +116,8 @@
     X(T_REAL, f_brake_applied, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "N", "Mechanical brake force acting on the vehicle, f_brake*tanh(V/v_stiction), positive against forward motion") \
     X(T_REAL, torque_total, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "N.m", "Total motor torque Te = torque_1 + torque_2") \
     X(T_REAL, p_motor, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Mechanical motor power Te*omega_m") \
-    X(T_REAL, kinetic_energy, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "J", "Kinetic energy: m_stc*V^2/2 + Jeqv*omega_m^2/2 (two-DOF), m_dyn*V^2/2 (rigid)") \
+    X(T_REAL, e_kinetic, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "J", "Kinetic energy: m_stc*V^2/2 + Jeqv*omega_m^2/2 (two-DOF), m_dyn*V^2/2 (rigid). Balance: e_motor_in = change of e_kinetic + e_potential + e_resistance + e_brake_mech + e_loss") \
+    X(T_REAL, e_loss, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "J", "Losses inside the vehicle model: e_slip + e_bearing + e_gear") \
     /* ---- derivatives ---- */ \
     X(T_REAL, der_v, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "m/s2", "Derivative of v") \
     X(T_REAL, der_x, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "m/s", "Derivative of x") \

@@ -102,16 +102,68 @@ static void source_files(void) {
     printf("    </SourceFiles>\n");
 }
 
-int main(void) {
-    int i, k;
+/* Units actually used, in order of first use (same XML in FMI 2.0 and 3.0). */
+static int print_units(void) {
     const char *used[64];
-    int nused = 0;
+    int nused = 0, i, k;
+    for (k = 0; k < NUMBER_OF_VARIABLES; k++) {
+        const char *u = MODEL_VARS[k].unit;
+        int seen = 0;
+        if (MODEL_VARS[k].type != T_REAL || !u || !*u) continue;
+        for (i = 0; i < nused; i++) seen |= !strcmp(used[i], u);
+        if (!seen && nused < 64) used[nused++] = u;
+    }
+    printf("  <UnitDefinitions>\n");
+    for (i = 0; i < nused; i++) {
+        const UnitDef *d = find_unit(used[i]);
+        if (!d) {
+            fprintf(stderr, "describe: unit '%s' has no SI definition in describe.c\n", used[i]);
+            return 1;
+        }
+        printf("    <Unit name=\"%s\"><BaseUnit", used[i]);
+        if (d->kg) printf(" kg=\"%d\"", d->kg);
+        if (d->m) printf(" m=\"%d\"", d->m);
+        if (d->s) printf(" s=\"%d\"", d->s);
+        if (d->A) printf(" A=\"%d\"", d->A);
+        if (d->rad) printf(" rad=\"%d\"", d->rad);
+        if (d->factor != 1) printf(" factor=\"%g\"", d->factor);
+        printf("/></Unit>\n");
+    }
+    printf("  </UnitDefinitions>\n");
+    return 0;
+}
 
-    printf("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    printf("<fmiModelDescription fmiVersion=\"2.0\" modelName=\"%s\" guid=\"%s\"\n", STR(MODEL_IDENTIFIER), MODEL_GUID);
+static void print_log_categories_and_experiment(void) {
+    printf("  <LogCategories>\n"
+           "    <Category name=\"logEvents\" description=\"Events (mode switches) inside the model\"/>\n"
+           "    <Category name=\"logStatusWarning\" description=\"Warnings\"/>\n"
+           "    <Category name=\"logStatusError\" description=\"Errors: rejected calls and values\"/>\n"
+           "  </LogCategories>\n");
+    printf("  <DefaultExperiment startTime=\"0\" stopTime=\"%g\" stepSize=\"%g\"/>\n", MODEL_DEFAULT_STOP_TIME,
+           MODEL_DEFAULT_STEP_SIZE);
+}
+
+static void print_description_attribute(void) {
     printf("  description=\"");
     xml_escape(MODEL_DESCRIPTION);
     printf("\"\n  author=\"traction-cosim\" version=\"" MODEL_VERSION "\" generationTool=\"traction-cosim fmus_src/framework\"\n");
+}
+
+/* FMI 2.0 section 2.2.8 / FMI 3.0 section 2.4.8: outputs with initial approx or
+ * calculated, calculated parameters, and states and derivatives with initial approx
+ * or calculated. */
+static int is_initial_unknown(int k) {
+    const VarInfo *v = &MODEL_VARS[k];
+    int calc = v->initial == I_APPROX || v->initial == I_CALCULATED;
+    return (v->causality == C_OUTPUT && calc) || v->causality == C_CALCULATED_PARAMETER ||
+           ((is_state(k) || derivative_of(k)) && calc);
+}
+
+static int describe_fmi2(void) {
+    int i, k;
+    printf("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    printf("<fmiModelDescription fmiVersion=\"2.0\" modelName=\"%s\" guid=\"%s\"\n", STR(MODEL_IDENTIFIER), MODEL_GUID);
+    print_description_attribute();
     printf("  variableNamingConvention=\"flat\" numberOfEventIndicators=\"%d\">\n", NZ);
 
     printf("  <ModelExchange modelIdentifier=\"%s\" canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\""
@@ -127,43 +179,8 @@ int main(void) {
            " needsExecutionTool=\"false\">\n", STR(MODEL_IDENTIFIER));
     source_files();
     printf("  </CoSimulation>\n");
-
-    /* Units actually used, in order of first use. */
-    for (k = 0; k < NUMBER_OF_VARIABLES; k++) {
-        const char *u = MODEL_VARS[k].unit;
-        int seen = 0;
-        if (MODEL_VARS[k].type != T_REAL || !u || !*u) continue;
-        for (i = 0; i < nused; i++) seen |= !strcmp(used[i], u);
-        if (!seen && nused < 64) used[nused++] = u;
-    }
-    printf("  <UnitDefinitions>\n");
-    for (i = 0; i < nused; i++) {
-        const UnitDef *d = find_unit(used[i]);
-        printf("    <Unit name=\"%s\">", used[i]);
-        if (d) {
-            printf("<BaseUnit");
-            if (d->kg) printf(" kg=\"%d\"", d->kg);
-            if (d->m) printf(" m=\"%d\"", d->m);
-            if (d->s) printf(" s=\"%d\"", d->s);
-            if (d->A) printf(" A=\"%d\"", d->A);
-            if (d->rad) printf(" rad=\"%d\"", d->rad);
-            if (d->factor != 1) printf(" factor=\"%g\"", d->factor);
-            printf("/>");
-        } else {
-            fprintf(stderr, "describe: unit '%s' has no SI definition in describe.c\n", used[i]);
-            return 1;
-        }
-        printf("</Unit>\n");
-    }
-    printf("  </UnitDefinitions>\n");
-
-    printf("  <LogCategories>\n"
-           "    <Category name=\"logEvents\" description=\"Events (mode switches) inside the model\"/>\n"
-           "    <Category name=\"logStatusWarning\" description=\"Warnings\"/>\n"
-           "    <Category name=\"logStatusError\" description=\"Errors: rejected calls and values\"/>\n"
-           "  </LogCategories>\n");
-    printf("  <DefaultExperiment startTime=\"0\" stopTime=\"%g\" stepSize=\"%g\"/>\n", MODEL_DEFAULT_STOP_TIME,
-           MODEL_DEFAULT_STEP_SIZE);
+    if (print_units()) return 1;
+    print_log_categories_and_experiment();
 
     printf("  <ModelVariables>\n");
     for (k = 0; k < NUMBER_OF_VARIABLES; k++) {
@@ -205,16 +222,105 @@ int main(void) {
         for (k = 0; k < NUMBER_OF_VARIABLES; k++)
             if (MODEL_VARS[k].offset == DERIVATIVE_OFFSET[i]) printf("      <Unknown index=\"%d\"/>\n", k + 1);
     printf("    </Derivatives>\n    <InitialUnknowns>\n");
-    /* FMI 2.0 section 2.2.8: outputs with initial approx/calculated, calculated
-     * parameters, and states and derivatives with initial approx/calculated. */
-    for (k = 0; k < NUMBER_OF_VARIABLES; k++) {
-        const VarInfo *v = &MODEL_VARS[k];
-        int calc = v->initial == I_APPROX || v->initial == I_CALCULATED;
-        if ((v->causality == C_OUTPUT && calc) || v->causality == C_CALCULATED_PARAMETER ||
-            ((is_state(k) || derivative_of(k)) && calc))
-            printf("      <Unknown index=\"%d\"/>\n", k + 1);
-    }
+    for (k = 0; k < NUMBER_OF_VARIABLES; k++)
+        if (is_initial_unknown(k)) printf("      <Unknown index=\"%d\"/>\n", k + 1);
     printf("    </InitialUnknowns>\n  </ModelStructure>\n");
     printf("</fmiModelDescription>\n");
     return 0;
+}
+
+/* FMI 3.0: value references of the model's variables as in FMI 2.0; `time` and the
+ * event indicators (FMI 3.0 declares them as variables) come after them (fmi3.c). */
+static int describe_fmi3(void) {
+    int i, k;
+    printf("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    printf("<fmiModelDescription fmiVersion=\"3.0\" modelName=\"%s\" instantiationToken=\"%s\"\n",
+           STR(MODEL_IDENTIFIER), MODEL_GUID);
+    print_description_attribute();
+    printf("  variableNamingConvention=\"flat\">\n");
+    printf("  <ModelExchange modelIdentifier=\"%s\" canGetAndSetFMUState=\"true\" canSerializeFMUState=\"true\""
+           " needsCompletedIntegratorStep=\"true\" providesDirectionalDerivatives=\"false\""
+           " providesAdjointDerivatives=\"false\" canBeInstantiatedOnlyOncePerProcess=\"false\""
+           " needsExecutionTool=\"false\"/>\n", STR(MODEL_IDENTIFIER));
+    printf("  <CoSimulation modelIdentifier=\"%s\" canGetAndSetFMUState=\"true\" canSerializeFMUState=\"true\""
+           " canHandleVariableCommunicationStepSize=\"true\" hasEventMode=\"false\" providesIntermediateUpdate=\"false\""
+           " canReturnEarlyAfterIntermediateUpdate=\"false\" maxOutputDerivativeOrder=\"0\""
+           " providesDirectionalDerivatives=\"false\" providesAdjointDerivatives=\"false\""
+           " canBeInstantiatedOnlyOncePerProcess=\"false\" needsExecutionTool=\"false\"/>\n", STR(MODEL_IDENTIFIER));
+    if (print_units()) return 1;
+    print_log_categories_and_experiment();
+
+    printf("  <ModelVariables>\n");
+    for (k = 0; k < NUMBER_OF_VARIABLES; k++) {
+        const VarInfo *v = &MODEL_VARS[k];
+        int der = derivative_of(k);
+        static const char *elem[] = {"Float64", "Int32", "Boolean"};
+        printf("    <%s name=\"%s\" valueReference=\"%d\" description=\"", elem[v->type], v->name, k);
+        xml_escape(v->description);
+        printf("\" causality=\"%s\" variability=\"%s\"", causality_name(v->causality), variability_name(v->variability));
+        if (v->initial != I_NONE && v->causality != C_INPUT) printf(" initial=\"%s\"", initial_name(v->initial));
+        if (v->type == T_REAL) {
+            if (v->unit && *v->unit) printf(" unit=\"%s\"", v->unit);
+            if (isfinite(v->min)) printf(" min=\"%.17g\"", v->min);
+            if (isfinite(v->max)) printf(" max=\"%.17g\"", v->max);
+            if (has_start(v)) printf(" start=\"%.17g\"", v->start);
+            if (der) printf(" derivative=\"%d\"", der - 1);
+        } else if (v->type == T_INTEGER) {
+            if (isfinite(v->min)) printf(" min=\"%d\"", (int)v->min);
+            if (isfinite(v->max)) printf(" max=\"%d\"", (int)v->max);
+            if (has_start(v)) printf(" start=\"%d\"", (int)v->start);
+        } else if (has_start(v)) {
+            printf(" start=\"%s\"", v->start != 0 ? "true" : "false");
+        }
+        printf("/>\n");
+    }
+    printf("    <Float64 name=\"time\" valueReference=\"%d\" causality=\"independent\" variability=\"continuous\""
+           " description=\"Simulation time\" unit=\"s\"/>\n", NUMBER_OF_VARIABLES);
+    for (i = 0; i < NZ; i++)
+        printf("    <Float64 name=\"event_indicator_%d\" valueReference=\"%d\" causality=\"local\""
+               " variability=\"continuous\" initial=\"calculated\" unit=\"1\""
+               " description=\"Event indicator %d of the model (a zero crossing triggers an event)\"/>\n",
+               i, NUMBER_OF_VARIABLES + 1 + i, i);
+    printf("  </ModelVariables>\n");
+
+    printf("  <ModelStructure>\n");
+    for (k = 0; k < NUMBER_OF_VARIABLES; k++)
+        if (MODEL_VARS[k].causality == C_OUTPUT) printf("    <Output valueReference=\"%d\"/>\n", k);
+    for (i = 0; i < NX; i++)
+        for (k = 0; k < NUMBER_OF_VARIABLES; k++)
+            if (MODEL_VARS[k].offset == DERIVATIVE_OFFSET[i]) printf("    <ContinuousStateDerivative valueReference=\"%d\"/>\n", k);
+    for (k = 0; k < NUMBER_OF_VARIABLES; k++)
+        if (is_initial_unknown(k)) printf("    <InitialUnknown valueReference=\"%d\"/>\n", k);
+    for (i = 0; i < NZ; i++) printf("    <EventIndicator valueReference=\"%d\"/>\n", NUMBER_OF_VARIABLES + 1 + i);
+    printf("  </ModelStructure>\n");
+    printf("</fmiModelDescription>\n");
+    return 0;
+}
+
+/* FMI 3.0 sources/buildDescription.xml: how an importer rebuilds the binary. */
+static int describe_build(void) {
+    char buf[1024];
+    char *tok;
+    snprintf(buf, sizeof buf, "%s", MODEL_SOURCE_FILES);
+    printf("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    printf("<fmiBuildDescription fmiVersion=\"3.0\">\n");
+    printf("  <BuildConfiguration modelIdentifier=\"%s\" description=\"Plain C99 (gnu99) with libm; "
+           "the FMI 3.0 headers come from the importer\">\n", STR(MODEL_IDENTIFIER));
+    printf("    <SourceFileSet language=\"C99\">\n");
+    for (tok = strtok(buf, ","); tok; tok = strtok(NULL, ",")) printf("      <SourceFile name=\"%s\"/>\n", tok);
+    printf("    </SourceFileSet>\n");
+    printf("    <Library name=\"m\"/>\n");
+    printf("  </BuildConfiguration>\n</fmiBuildDescription>\n");
+    return 0;
+}
+
+/* describe [2|3|build]: modelDescription.xml for FMI 2.0 (default) or 3.0, or the
+ * FMI 3.0 buildDescription.xml. */
+int main(int argc, char **argv) {
+    const char *what = argc > 1 ? argv[1] : "2";
+    if (!strcmp(what, "2")) return describe_fmi2();
+    if (!strcmp(what, "3")) return describe_fmi3();
+    if (!strcmp(what, "build")) return describe_build();
+    fprintf(stderr, "usage: %s [2|3|build]\n", argv[0]);
+    return 2;
 }

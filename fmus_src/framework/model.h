@@ -17,6 +17,8 @@
 #ifndef TRACTION_MODEL_H
 #define TRACTION_MODEL_H
 
+#include "model_config.h" /* MODEL_IDENTIFIER, MODEL_GUID, ...: generated per build */
+
 #include <stdbool.h>
 #include <stddef.h>
 #include <math.h>
