@@ -41,12 +41,12 @@ EXERCISES = {
         stop_time=2.0, step=1e-3,
         start_values={"v": 5.0, "omega_w": 5.0 / 0.34},
         inputs={"torque_1": 800.0, "torque_2": 800.0, "f_brake": 0.0, "gradient": 2.0,
-                "curve_radius": 0.0},
+                "curve_radius": 0.0, "rail_condition": 1},
         outputs=("v", "x", "omega_w", "slip", "mu", "f_adhesion", "f_resistance"),
     ),
     "SlipController": Exercise(
         stop_time=2.0, step=1e-3,
-        inputs={"v_ref": 6.0, "v": 5.0, "omega_w": 5.0 / 0.34, "torque_max": 3000.0},
+        inputs={"v_ref": 6.0, "v": 5.0, "omega_w": 5.0 / 0.34, "torque_max": 3000.0, "rail_condition": 0},
         outputs=("torque_ref", "a_ref", "a_meas", "lambda_opt", "slip_error"),
     ),
 }
@@ -92,7 +92,7 @@ def input_signal(ex: Exercise, md) -> np.ndarray | None:
         return None
     types = {v.name: v.type for v in md.modelVariables}
     dtype = [("time", np.float64)] + [
-        (n, np.float64 if types[n] == "Real" else np.int32) for n in ex.inputs
+        (n, np.float64 if types[n] in ("Real", "Float64") else np.int32) for n in ex.inputs
     ]
     sig = np.zeros(2, dtype=dtype)
     sig["time"] = [0.0, ex.stop_time]
