@@ -46,6 +46,8 @@ EXERCISES = {
     ),
     "SlipController": Exercise(
         stop_time=2.0, step=1e-3,
+        # x_vw1 starts off the input so the wheel-speed filter (a_meas) has a transient
+        start_values={"x_vw1": -0.5},
         inputs={"v_ref": 6.0, "v": 5.0, "omega_w": 5.0 / 0.34, "torque_max": 3000.0, "rail_condition": 0},
         outputs=("torque_ref", "a_ref", "a_meas", "lambda_opt", "slip_error"),
     ),
