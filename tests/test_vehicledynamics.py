@@ -143,7 +143,7 @@ def test_no_slip_limit_reproduces_m_dyn(run):
     accelerates like one body of mass m_stc + Jeqv*ng^2/r0^2, within 0.2 % of m_dyn."""
     V0 = 10.0
     Te = 2000.0
-    r = run(adhesion_option=1, v_slip_min=1.0, v=V0, omega_w=V0 / r0 * 1.0006,
+    r = run(adhesion_variant=1, v_slip_min=1.0, v=V0, omega_w=V0 / r0 * 1.0006,
             torque_1=Te / 2, torque_2=Te / 2)
     r.advance(1.0)
     s = r.get("v", "omega_w", "a", "slip")
@@ -248,7 +248,7 @@ def test_lambda_opt_and_mu_opt_eq20(run, rail):
     # DESIGN decision 4: about 1.18 for all three, peaks 0.279, 0.0975, 0.0279
     assert lam == pytest.approx(1.18, abs=0.02)
     assert mu_star == pytest.approx({0: 0.279, 1: 0.0975, 2: 0.0279}[rail], rel=5e-3)
-    pu = run(rail_condition=rail, adhesion_option=1)
+    pu = run(rail_condition=rail, adhesion_variant=1)
     assert pu["lambda_opt"] == pytest.approx(lam / 100, rel=1e-12)
     assert pu["mu_opt"] == pytest.approx(mu_star, rel=1e-12)
 
@@ -485,7 +485,7 @@ def test_creep_time_constant_and_default_step(run):
     assert r["solver_step"] < 3.0 * tau / 6
     lit = run(normal_load_option=1)
     assert lit["tau_creep_min"] == pytest.approx(tau / 6, rel=1e-9)
-    pu = run(adhesion_option=1, v_slip_min=1.0)
+    pu = run(adhesion_variant=1, v_slip_min=1.0)
     assert pu["tau_creep_min"] == pytest.approx(
         _tau_creep(1.0, 100 * (a1 * a2 - a3), N_LOAD), rel=1e-9)   # 87 us
     assert pu["solver_step"] < 3.3 * pu["tau_creep_min"]
@@ -495,7 +495,7 @@ def test_per_unit_adhesion_start_is_stable_with_raised_v_slip_min(run):
     """Per-unit curve (creep near 1 %), v_slip_min 1 m/s: from standstill at 3 kN.m
     the creep stays on the rising flank and mu follows Eq 12 (no numerical runaway)."""
     a1, a2, a3 = BURCKHARDT[0]
-    r = run(adhesion_option=1, v_slip_min=1.0, torque_1=1500.0, torque_2=1500.0)
+    r = run(adhesion_variant=1, v_slip_min=1.0, torque_1=1500.0, torque_2=1500.0)
     rows = r.advance(3.0, h=0.01, record=("slip", "mu", "v", "omega_w"))
     lam_star = lambda_opt_eq20(a1, 100 * a2, 100 * a3)
     assert 0 < rows[-1, 1] < lam_star and np.max(np.abs(rows[:, 1])) < lam_star

@@ -28,7 +28,7 @@ static double oppose(double V, double band) {
 }
 
 void model_init(ModelData *m) {
-    const double scale = m->adhesion_option == 1 ? BURCKHARDT_PER_UNIT_SCALE : 1.0;
+    const double scale = m->adhesion_variant == 1 ? BURCKHARDT_PER_UNIT_SCALE : 1.0;
     const double a[3][3] = {{m->a1_dry, m->a2_dry, m->a3_dry},
                             {m->a1_wet, m->a2_wet, m->a3_wet},
                             {m->a1_low, m->a2_low, m->a3_low}};

@@ -75,7 +75,7 @@
     X(T_REAL, Cr2_small, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_CR2_SMALL, 0, INF, "m", "Roeckl Cr2 for R < curve_radius_switch (Eq 9)") \
     /* ---- model options (DESIGN section 4) ---- */ \
     X(T_INTEGER, normal_load_option, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 1, "", "Normal load of the adhesion (decision 1): 0 = the l motored of n*m axles carry (l/(n*m))*m_stc*g; 1 = Eq 11 literal, m_stc*g*l") \
-    X(T_INTEGER, adhesion_option, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 1, "", "Burckhardt curve (decision 4): 0 = Table 1 literal (lambda* about 1.18); 1 = per-unit, alpha2 and alpha3 times 100 (lambda* about 0.012)") \
+    X(T_INTEGER, adhesion_variant, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 1, "", "Burckhardt curve (decision 4): 0 = Table 1 literal (lambda* about 1.18); 1 = per-unit, alpha2 and alpha3 times 100 (lambda* about 0.012)") \
     X(T_INTEGER, dynamics_option, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 1, "", "Degrees of freedom (decision 2): 0 = vehicle and wheelset coupled by adhesion (Eq 10 to 12); 1 = rigid, no slip, Eq 1 with m_dyn of Eq 3 at slip 0") \
     X(T_REAL, v_slip_min, C_PARAMETER, V_FIXED, I_EXACT, 0.1, 1e-6, INF, "m/s", "Regularisation of the slip denominator, max(|V|, v_slip_min) (decision 3); raise it (about 1 m/s) with the per-unit adhesion to keep the creep dynamics stable at solver_step") \
     X(T_REAL, v_stiction, C_PARAMETER, V_FIXED, I_EXACT, 0.01, 1e-6, INF, "m/s", "Speed band of the static-friction regularisation: rolling resistance, curve resistance and the brake act as F*tanh(V/v_stiction), so they hold a vehicle at rest without pushing it backwards (decision 7)") \
@@ -144,7 +144,7 @@
 
 typedef struct {
     /* Burckhardt parameters (Eq 12) of dry, wet, low, with the per-unit scaling of
-     * adhesion_option applied; filled by model_init from the parameters. */
+     * adhesion_variant applied; filled by model_init from the parameters. */
     Burckhardt curve[3];
 } ModelInternal;
 
