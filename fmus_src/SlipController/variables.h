@@ -42,7 +42,7 @@
     X(T_REAL, torque_max, C_INPUT, V_CONTINUOUS, I_NONE, NO_LIMIT, 0, INF, "N.m", "Torque one motor group can give now, in traction and in electric braking (MotorGroup.torque_max); the start value 1e12 means no limit (unconnected)") \
     /* ---- options ---- */ \
     X(T_INTEGER, control_mode, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 2, "", "0 = speed-profile tracking with brake blending (scenario 1); 1 = pure slip control, Eq 19 torque applied directly (scenario 2, decision 15); 2 = profile tracking whose traction torque is reduced by the Eq 19 torque once the slip passes lambda* (slip protection, not in the paper)") \
-    X(T_INTEGER, adhesion_variant, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 1, "", "Burckhardt curve for lambda_opt (decision 4), as VehicleDynamics.adhesion_option: 0 = Table 1 literal (lambda* about 1.18); 1 = per-unit, alpha2 and alpha3 times 100 (lambda* about 0.012)") \
+    X(T_INTEGER, adhesion_variant, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 1, "", "Burckhardt curve for lambda_opt (decision 4), as VehicleDynamics.adhesion_variant: 0 = Table 1 literal (lambda* about 1.18); 1 = per-unit, alpha2 and alpha3 times 100 (lambda* about 0.012)") \
     /* ---- adhesion (Eq 12, Eq 20, Table 1) ---- */ \
     X(T_REAL, a1_dry, C_PARAMETER, V_FIXED, I_EXACT, BURCKHARDT_A1_DRY, 0, INF, "1", "Burckhardt alpha1, dry rail (Table 1)") \
     X(T_REAL, a2_dry, C_PARAMETER, V_FIXED, I_EXACT, BURCKHARDT_A2_DRY, 1e-9, INF, "1", "Burckhardt alpha2, dry rail (Table 1)") \
