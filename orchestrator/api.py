@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from typing import Any
 
 from .master import Master
 from .results import Result, build_dataframe, compute_summary, write_results
@@ -55,7 +54,8 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
     master = Master(system, logging_on=fmu_logging)
     data = master.run(progress=progress, timing=timing)
     df = build_dataframe(data)
-    summary = compute_summary(df, data, sc.name, sc.method, sc.step_s)
+    params = parameter_values(system)
+    summary = compute_summary(df, data, sc.name, sc.method, sc.step_s, params)
     if timing:
         summary["fmu_step_time_s"] = data.fmu_step_time_s
     result = Result(scenario=sc.name, data=df, summary=summary, complete=data.complete,
@@ -65,5 +65,5 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
         result.files = write_results(out_dir, df, summary, data.units)
         if plots and len(df) > 1:
             from .plots import plot_all
-            result.files += plot_all(df, Path(out_dir), sc, summary, parameter_values(system))
+            result.files += plot_all(df, Path(out_dir), sc, summary, params)
     return result

@@ -25,11 +25,11 @@ EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 def _cmd_fmus(args: argparse.Namespace) -> int:
     if args.copy:
-        for p in fmus.copy_fmus(args.copy, args.model or None):
+        for p in fmus.copy_fmus(args.copy, args.model or None, args.fmi_version):
             print(p)
     else:
         for m in args.model or fmus.MODEL_IDENTIFIERS:
-            print(f"{m}\t{fmus.fmu_path(m)}")
+            print(f"{m}\t{fmus.fmu_path(m, args.fmi_version)}")
     return EXIT_OK
 
 
@@ -69,9 +69,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     from .api import validate
 
     warnings = validate(args.scenario, overrides=args.set, algorithm=args.algorithm, step_s=args.step)
-    for w in warnings:
-        print(f"warning: {w}", file=sys.stderr)
-    print(f"{args.scenario}: OK")
+    # the warnings themselves went to the log (stderr)
+    print(f"{args.scenario}: OK" + (f" ({len(warnings)} warning(s))" if warnings else ""))
     return EXIT_OK
 
 
@@ -134,6 +133,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     f = sub.add_parser("fmus", help="print the paths of the built-in FMUs, or copy them")
     f.add_argument("--copy", metavar="DIR", help="copy the .fmu files into DIR")
+    f.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                   help="FMI version of the archives (default 2)")
     f.add_argument("model", nargs="*", help="model identifiers (default: all)")
     f.set_defaults(func=_cmd_fmus)
     return p

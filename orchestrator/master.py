@@ -39,7 +39,7 @@ import numpy as np
 import fmpy
 from fmpy import fmi2
 
-from .system import Component, Connection, SignalFeed, System, Variable
+from .system import Component, SignalFeed, System, Variable
 
 log = logging.getLogger(__name__)
 
@@ -427,6 +427,132 @@ class Fmi2Instance:
 
 
 # ---------------------------------------------------------------------------------
+# one FMI 3.0 Co-Simulation instance
+
+
+class Fmi3Instance(Fmi2Instance):
+    """An FMI 3.0 Co-Simulation instance (Float64, Int32 and Boolean exchanged)."""
+
+    _TYPE = {"real": ("Float64", c_double), "integer": ("Int32", ctypes.c_int32), "boolean": ("Boolean", ctypes.c_bool)}
+
+    def __init__(self, comp: Component, unzip_dir: str, logs: _FmuLogs, logging_on: bool):
+        from fmpy import fmi3
+        self.comp = comp
+        self.name = comp.name
+        self.logs = logs
+        md = comp.md
+        self.fmu = fmi3.FMU3Slave(guid=md.guid, unzipDirectory=unzip_dir,
+                                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=comp.name)
+        name = comp.name
+
+        def log_message(env, status, category, message):
+            logs._log(env, name.encode(), status, category, message)
+        self.fmu.instantiate(loggingOn=logging_on, logMessage=log_message)
+        self.c = self.fmu.component
+        self.f = self.fmu._functions
+        self._flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), c_double())
+        self.time = 0.0
+
+    def setup(self, t0: float, t1: float) -> None:
+        self.time, self._t1 = t0, t1
+        for var, value in self.comp.settings:
+            self.set_value(var, value, t0)
+
+    def set_value(self, var: Variable, value, t: float) -> None:
+        vr = (c_uint * 1)(var.vr)
+        if var.kind == "string":
+            st = self.f["fmi3SetString"](self.c, vr, 1, (ctypes.c_char_p * 1)(str(value).encode()), 1)
+        else:
+            tname, ctype = self._TYPE[var.kind]
+            st = self.f[f"fmi3Set{tname}"](self.c, vr, 1, (ctype * 1)(value), 1)
+        self.check(st, f"setting {var.name} = {value!r}", t)
+
+    def enter_initialization(self, t: float) -> None:
+        st = self.f["fmi3EnterInitializationMode"](self.c, False, 0.0, t, True, self._t1)
+        self.check(st, "fmi3EnterInitializationMode", t)
+
+    def exit_initialization(self, t: float) -> None:
+        self.check(self.f["fmi3ExitInitializationMode"](self.c), "fmi3ExitInitializationMode", t)
+
+    def terminate(self) -> None:
+        try:
+            self.f["fmi3Terminate"](self.c)
+        finally:
+            self.f["fmi3FreeInstance"](self.c)
+            self.c = None
+
+    def bind(self, buffers, out_offsets, in_sources, extra_offsets) -> None:
+        super().bind(buffers, out_offsets, in_sources, extra_offsets)
+        # fmi3Boolean is a C bool: booleans go through their own arrays
+        for blocks, offsets in ((self.out_blocks, out_offsets), (self.extra_blocks, extra_offsets)):
+            blk = blocks["boolean"]
+            start, vars_ = offsets["boolean"]
+            blk.values = (ctypes.c_bool * max(1, blk.n))()
+            blk.view = np.ctypeslib.as_array(blk.values)[: blk.n]
+            blk.target = buffers["boolean"][start:start + blk.n]
+        blk = self.in_blocks["boolean"]
+        blk.values = (ctypes.c_bool * max(1, blk.n))()
+        blk.view = np.ctypeslib.as_array(blk.values)[: blk.n]
+
+    def make_set_inputs(self):
+        c, check = self.c, self.check
+        parts = []
+        for kind, blk in self.in_blocks.items():
+            if blk.n:
+                fset = self.f[f"fmi3Set{self._TYPE[kind][0]}"]
+                parts.append((kind == "boolean", self.buffers[kind], blk.src, blk.view, fset, blk.vr, blk.n, blk.values))
+
+        def set_inputs(t):
+            for is_bool, buf, src, view, fset, vr, n, values in parts:
+                if is_bool:
+                    view[:] = buf[src] != 0
+                else:
+                    np.take(buf, src, out=view)
+                s = fset(c, vr, n, values, n)
+                if s:
+                    check(s, "fmi3Set (inputs)", t)
+        return set_inputs
+
+    def make_get_outputs(self, extra: bool = False):
+        c, check = self.c, self.check
+        blocks = self.extra_blocks if extra else self.out_blocks
+        parts = []
+        for kind, blk in blocks.items():
+            if blk.n:
+                fget = self.f[f"fmi3Get{self._TYPE[kind][0]}"]
+                parts.append((fget, blk.vr, blk.n, blk.values, blk.view if kind == "boolean" else None,
+                              getattr(blk, "target", None)))
+
+        def get_outputs(t):
+            for fget, vr, n, values, view, target in parts:
+                s = fget(c, vr, n, values, n)
+                if s:
+                    check(s, "fmi3Get (outputs)", t)
+                if view is not None:
+                    target[:] = view
+        return get_outputs
+
+    def make_advance(self, timing: list | None = None):
+        set_inputs = self.make_set_inputs()
+        c, check, do_step = self.c, self.check, self.f["fmi3DoStep"]
+        ev, term, early, last = (byref(x) for x in self._flags)
+        terminate_flag = self._flags[1]
+        clock = _time.perf_counter
+        acc = timing if timing is not None else [0.0]
+
+        def advance(t, h):
+            set_inputs(t)
+            t0 = clock()
+            s = do_step(c, t, h, True, ev, term, early, last)
+            acc[0] += clock() - t0
+            if s:
+                check(s, "fmi3DoStep", t)
+            if terminate_flag.value:
+                raise SimulationError(self.name, "fmi3DoStep", t, "the FMU asked to terminate the simulation")
+        return advance
+
+
+# ---------------------------------------------------------------------------------
 # the run
 
 
@@ -520,7 +646,8 @@ class Master:
             if key not in unzip_by_path:
                 unzip_by_path[key] = fmpy.extract(key)
                 self._unzip_dirs.append(unzip_by_path[key])
-            inst = Fmi2Instance(comp, unzip_by_path[key], logs, self.logging_on)
+            cls = Fmi3Instance if comp.fmi_major == 3 else Fmi2Instance
+            inst = cls(comp, unzip_by_path[key], logs, self.logging_on)
             self.instances[name] = inst
 
     def _write_signals(self, t: float) -> None:
@@ -696,8 +823,9 @@ class Master:
                        fmu_step_time_s=fmu_time[0] if timing else None, units=units, descriptions=descriptions)
 
 
-def _progress_bar(n_steps: int, enabled: bool):
-    if not enabled:
+def _progress_bar(n_steps: int, enabled: bool, min_steps: int = 20000):
+    """A tqdm bar for long runs (at least min_steps macro steps)."""
+    if not enabled or n_steps < min_steps:
         return None
     try:
         from tqdm import tqdm

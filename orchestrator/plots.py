@@ -145,11 +145,27 @@ class _Figures:
         self.time_plot(ax, [(f"{m}.phi", f"{m} φ") for m in self.motors], "flux [Wb]")
     fig11.needs = ("{motor}.phi",)
 
+    def _torque_max_column(self, m: str) -> str:
+        """The motoring torque limit if the motor FMU gives it, else torque_max."""
+        c = f"{m}.torque_max_motoring"
+        return c if c in self.df.columns else f"{m}.torque_max"
+
     def _max_torque_vs_speed(self):
+        """(speed bins, total available motoring torque): median per 1 % speed bin."""
         v = self.col(f"{self.veh}.v")
-        tmax = sum(self.col(f"{m}.torque_max") for m in self.motors)
-        order = np.argsort(v)
-        return v, tmax, order
+        tmax = sum(self.col(self._torque_max_column(m)) for m in self.motors)
+        top = float(np.max(v)) if len(v) else 0.0
+        if top <= 0:
+            return np.array([]), np.array([])
+        edges = np.linspace(0.0, top, 101)
+        idx = np.clip(np.digitize(v, edges) - 1, 0, 99)
+        centres, values = [], []
+        for b in range(100):
+            sel = idx == b
+            if sel.any():
+                centres.append(0.5 * (edges[b] + edges[b + 1]))
+                values.append(float(np.median(tmax[sel])))
+        return np.array(centres), np.array(values)
 
     def _zones(self, v, f_max):
         """Speeds ending the constant-torque and the field-weakening zones."""
@@ -182,12 +198,13 @@ class _Figures:
     def fig12(self, ax):
         ax.set_title("Fig 12: traction force curve")
         r0, ng, eta = (self.param(self.veh, k, TABLE1[k]) for k in ("r0", "ng", "eta"))
-        v, tmax, o = self._max_torque_vs_speed()
+        vb, tmax = self._max_torque_vs_speed()
         f_max = tmax * ng * eta / r0  # Eq 14 with the total group torque
-        v1, v2 = self._zones(v, f_max)
-        self._shade_zones(ax, v1, v2, float(np.max(v)) if len(v) else 1.0)
-        ax.plot(v[o], f_max[o] * 1e-3, label="available traction force (torque_max)", color="k")
-        ax.plot(v, self.col(f"{self.veh}.f_traction") * 1e-3, ".", ms=1.5, label="operating points F_τ")
+        v1, v2 = self._zones(vb, f_max)
+        self._shade_zones(ax, v1, v2, float(np.max(vb)) if len(vb) else 1.0)
+        ax.plot(vb, f_max * 1e-3, label="available traction force (motoring limit)", color="k")
+        ax.plot(self.col(f"{self.veh}.v"), self.col(f"{self.veh}.f_traction") * 1e-3, ".", ms=1.5,
+                label="operating points F_τ")
         ax.set_xlabel("vehicle speed [m/s]")
         ax.set_ylabel("traction force [kN]")
         ax.grid(True, alpha=0.3)
@@ -196,10 +213,10 @@ class _Figures:
 
     def fig13(self, ax):
         ax.set_title("Fig 13: total maximum traction torque vs vehicle speed")
-        v, tmax, o = self._max_torque_vs_speed()
-        v1, v2 = self._zones(v, tmax)
-        self._shade_zones(ax, v1, v2, float(np.max(v)) if len(v) else 1.0)
-        ax.plot(v[o], tmax[o], color="k", label="Σ torque_max of the motor groups")
+        vb, tmax = self._max_torque_vs_speed()
+        v1, v2 = self._zones(vb, tmax)
+        self._shade_zones(ax, v1, v2, float(np.max(vb)) if len(vb) else 1.0)
+        ax.plot(vb, tmax, color="k", label="total motoring torque limit of the motor groups")
         ax.set_xlabel("vehicle speed [m/s]")
         ax.set_ylabel("torque [N·m]")
         ax.grid(True, alpha=0.3)

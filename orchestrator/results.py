@@ -125,7 +125,7 @@ def slip_statistics(df: pd.DataFrame, vehicle: str, controller: str | None) -> d
         mask = cond == code
         idx = np.flatnonzero(mask)
         s = {
-            "duration_s": float(np.sum(np.diff(t)[mask[1:]])) if len(t) > 1 else 0.0,
+            "duration_s": float(np.sum(np.diff(t)[mask[:-1]])) if len(t) > 1 else 0.0,
             "slip_mean": float(np.mean(slip[mask])),
             "slip_max_abs": float(np.max(np.abs(slip[mask]))),
             "slip_end": float(slip[idx[-1]]),
@@ -140,75 +140,99 @@ def slip_statistics(df: pd.DataFrame, vehicle: str, controller: str | None) -> d
     return out
 
 
-def energy_summary(df: pd.DataFrame, r: dict[str, list[str]]) -> dict[str, float | None]:
-    """Energy flows and the balance residual, from the FMUs' energy outputs.
+def energy_summary(df: pd.DataFrame, r: dict[str, list[str]], params: dict[str, float] | None = None) -> dict[str, Any]:
+    """Energy flows over the run and the balance residual, from the FMUs' energy outputs.
 
-    Balance (all in J over the run):
-        line energy (net) = d(capacitor energy) + resistor + line losses
-                            + electrical energy into the motor groups
-    and on the mechanical side the motors' electrical input must match
-        d(kinetic energy) + d(potential energy) + running resistance work
-        + mechanical brake work + drive and wheel-rail losses.
-    The residual reported is (net line energy - everything it went to), using the
-    FMUs' own energy outputs where they declare them.
+    The balance follows the energy from the line to where it ends (all in J):
+
+        e_line (net, PowerSupply) = d(capacitor and line-inductor energy)
+            + line/charging losses + braking resistor
+            + sum over motor groups [armature losses + d(armature magnetic energy)
+                                     + (Ke/Kt) * mechanical energy at the shafts]
+        mechanical energy at the shafts (VehicleDynamics) = d(kinetic energy)
+            + running resistance work (rolling, aero, curve: Eq 6, 7, 9)
+            + gradient work (potential energy) + mechanical brake + wheel-rail creep
+        + drive friction + gear losses
+
+    The factor Ke/Kt (DESIGN decision 10, 142.85/144) is the 0.8 % by which the
+    motors' mechanical power 2*Kt*phi*i_a*omega exceeds the electrical power
+    2*Ke*phi*omega*i_a they convert. The excitation is fed by its own ideal source
+    (decision 13): its energy is reported, not drawn from the line. The residual is
+    what is left over; relative to the net line energy.
     """
+    params = params or {}
     t = df.index.to_numpy()
     sup = r["supply"][0] if r["supply"] else None
     veh = r["vehicle"][0] if r["vehicle"] else None
     motors = r["motor"]
-    e_line = _delta(_col(df, sup, "e_line"))
-    e_regen = _delta(_col(df, sup, "e_regen"))
-    e_res = _delta(_col(df, sup, "e_brake_resistor"))
-    e_loss_line = _delta(_col(df, sup, "e_loss_line"))
-    e_cap = _delta(_col(df, sup, "e_capacitor"))
-    out: dict[str, float | None] = {
+    def d(inst, *names):  # change over the run of the first of these columns present
+        for var in names:
+            y = _col(df, inst, var)
+            if y is not None:
+                return _delta(y)
+        return None
+
+    def motor_sum(var):
+        vals = [d(m, var) for m in motors]
+        return sum(vals) if motors and None not in vals else None
+
+    e_line, e_regen = d(sup, "e_line"), d(sup, "e_regen")
+    out: dict[str, Any] = {
         "energy_from_line_J": e_line,
         "energy_drawn_from_line_J": None if e_line is None or e_regen is None else e_line + e_regen,
         "energy_returned_to_line_J": e_regen,
-        "energy_brake_resistor_J": e_res,
-        "energy_line_losses_J": e_loss_line,
-        "energy_capacitor_change_J": e_cap,
+        "energy_brake_resistor_J": d(sup, "e_brake_resistor"),
+        "energy_line_losses_J": d(sup, "e_loss_line"),
+        "energy_capacitor_change_J": d(sup, "e_capacitor"),
+        "energy_line_inductor_change_J": d(sup, "e_inductor"),
+        "energy_into_motor_groups_J": motor_sum("e_dc"),
+        "energy_armature_losses_J": motor_sum("e_loss_armature"),
+        "energy_armature_magnetic_change_J": motor_sum("w_armature"),
+        "energy_motor_shafts_J": motor_sum("e_mech"),
+        "energy_excitation_source_J": motor_sum("e_field"),
+        "energy_excitation_losses_J": motor_sum("e_loss_field"),
+        "energy_at_motor_shafts_vehicle_J": d(veh, "e_motor_in"),
+        "energy_kinetic_change_J": d(veh, "e_kinetic", "kinetic_energy"),
+        "energy_running_resistance_J": d(veh, "e_resistance"),
+        "energy_potential_change_J": d(veh, "e_potential"),
+        "energy_mechanical_brake_J": d(veh, "e_brake_mech"),
+        "energy_wheel_rail_creep_J": d(veh, "e_slip"),
+        "energy_drive_friction_J": d(veh, "e_bearing"),
+        "energy_gear_losses_J": d(veh, "e_gear"),
     }
-    # mechanical brake: integral of f_brake * v
-    f_brake, v = _col(df, veh, "f_brake"), _col(df, veh, "v")
-    out["energy_mechanical_brake_J"] = integrate(t, f_brake * np.abs(v)) if f_brake is not None and v is not None else None
-    # motor groups: their own loss and electrical energy outputs if declared
-    e_motor_loss = [_delta(_col(df, m, "e_loss")) for m in motors]
-    out["energy_motor_losses_J"] = sum(e_motor_loss) if motors and None not in e_motor_loss else None
-    e_motor_el = [_delta(_col(df, m, "e_dc")) for m in motors]
-    out["energy_into_motor_groups_J"] = sum(e_motor_el) if motors and None not in e_motor_el else None
-    e_kin = _delta(_col(df, veh, "e_kinetic"))
-    e_pot = _delta(_col(df, veh, "e_potential"))
-    e_resist = _delta(_col(df, veh, "e_resistance"))
-    e_veh_loss = _delta(_col(df, veh, "e_loss"))
-    out.update({
-        "energy_kinetic_change_J": e_kin,
-        "energy_potential_change_J": e_pot,
-        "energy_running_resistance_J": e_resist,
-        "energy_vehicle_losses_J": e_veh_loss,
-    })
-    parts = [e_cap, e_res, e_loss_line, out["energy_motor_losses_J"], e_kin, e_pot, e_resist,
-             out["energy_mechanical_brake_J"], e_veh_loss]
-    known = [p for p in parts if p is not None]
-    losses = [p for p in (e_loss_line, out["energy_motor_losses_J"], e_veh_loss, e_res) if p is not None]
-    out["energy_losses_J"] = sum(losses) if losses else None
-    if e_line is not None and len(known) == len(parts):
-        residual = e_line - sum(known)
-        out["energy_balance_residual_J"] = residual
-        scale = max(abs(e_line), (out["energy_drawn_from_line_J"] or 0.0), 1.0)
-        out["energy_balance_residual_relative"] = residual / scale
-    else:
+    if out["energy_mechanical_brake_J"] is None:
+        f_brake, v = _col(df, veh, "f_brake"), _col(df, veh, "v")
+        if f_brake is not None and v is not None:
+            out["energy_mechanical_brake_J"] = integrate(t, f_brake * np.abs(v))
+    loss_keys = ["energy_line_losses_J", "energy_brake_resistor_J", "energy_armature_losses_J",
+                 "energy_wheel_rail_creep_J", "energy_drive_friction_J", "energy_gear_losses_J"]
+    known_losses = [out[k] for k in loss_keys if out[k] is not None]
+    out["energy_losses_J"] = sum(known_losses) if known_losses else None
+    # Kt/Ke of the motor groups (decision 10)
+    ratios = [params.get(f"{m}.Ke", 142.85) / params.get(f"{m}.Kt", 144.0) for m in motors]
+    ke_over_kt = ratios[0] if ratios else 1.0
+    mech_keys = ["energy_kinetic_change_J", "energy_running_resistance_J", "energy_potential_change_J",
+                 "energy_mechanical_brake_J", "energy_wheel_rail_creep_J", "energy_drive_friction_J",
+                 "energy_gear_losses_J"]
+    elec_keys = ["energy_capacitor_change_J", "energy_line_inductor_change_J", "energy_line_losses_J",
+                 "energy_brake_resistor_J", "energy_armature_losses_J", "energy_armature_magnetic_change_J"]
+    missing = [k for k in mech_keys + elec_keys if out[k] is None]
+    if e_line is None or not motors or missing:
         out["energy_balance_residual_J"] = None
         out["energy_balance_residual_relative"] = None
-        missing = [n for n, p in zip(
-            ["supply.e_capacitor", "supply.e_brake_resistor", "supply.e_loss_line", "motor.e_loss",
-             "vehicle.e_kinetic", "vehicle.e_potential", "vehicle.e_resistance", "vehicle.f_brake", "vehicle.e_loss"],
-            parts) if p is None]
-        out["energy_balance_missing"] = missing
+        out["energy_balance_missing"] = missing + ([] if e_line is not None else ["energy_from_line_J"])
+        return out
+    mech = sum(out[k] for k in mech_keys)
+    elec = sum(out[k] for k in elec_keys)
+    out["energy_kt_ke_difference_J"] = (1.0 - ke_over_kt) * mech
+    residual = e_line - elec - ke_over_kt * mech
+    out["energy_balance_residual_J"] = residual
+    out["energy_balance_residual_relative"] = residual / abs(e_line) if abs(e_line) > 0 else None
     return out
 
 
-def compute_summary(df: pd.DataFrame, run: RunData, scenario_name: str, method: str, step_s: float) -> dict[str, Any]:
+def compute_summary(df: pd.DataFrame, run: RunData, scenario_name: str, method: str, step_s: float,
+                    params: dict[str, float] | None = None) -> dict[str, Any]:
     r = roles(df.columns)
     t = df.index.to_numpy()
     veh = r["vehicle"][0] if r["vehicle"] else None
@@ -230,7 +254,7 @@ def compute_summary(df: pd.DataFrame, run: RunData, scenario_name: str, method: 
         "top_speed_m_s": float(np.max(v)) if v is not None and len(v) else None,
         "time_to_standstill_s": time_to_standstill(t, v) if v is not None else None,
     }
-    s.update(energy_summary(df, r))
+    s.update(energy_summary(df, r, params))
     s["peak_armature_current_A"] = max((_peak_abs(_col(df, m, "i_a")) or 0.0 for m in r["motor"]), default=None)
     s["peak_armature_current_A_per_group"] = {m: _peak_abs(_col(df, m, "i_a")) for m in r["motor"]}
     s["peak_line_current_A"] = _peak_abs(_col(df, sup, "i_line"))

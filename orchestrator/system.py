@@ -33,6 +33,8 @@ _KINDS = {
     "Int64": "integer", "UInt64": "integer",
     "Boolean": "boolean", "String": "string", "Binary": "binary", "Clock": "clock",
 }
+#: FMI 3.0 types the master exchanges (others are not connectable)
+_FMI3_KINDS = {"Float64": "real", "Int32": "integer", "Boolean": "boolean", "String": "string"}
 EXCHANGEABLE_KINDS = ("real", "integer", "boolean")
 
 
@@ -182,10 +184,11 @@ def read_component(spec: ComponentSpec, file: Path) -> Component:
         )
     if md.fmiMajorVersion == 3 and interface == "me":
         raise ScenarioError(file, jp, f"{spec.fmu_path.name}: FMI 3.0 Model Exchange is not supported; use its Co-Simulation interface")
+    kinds = _KINDS if md.fmiMajorVersion == 2 else _FMI3_KINDS
     variables = {}
     for v in md.modelVariables:
         variables[v.name] = Variable(
-            component=spec.name, name=v.name, vr=v.valueReference, kind=_KINDS.get(v.type, v.type),
+            component=spec.name, name=v.name, vr=v.valueReference, kind=kinds.get(v.type, v.type),
             fmi_type=v.type, causality=v.causality, variability=v.variability, initial=v.initial,
             unit=_unit_of(v), start=v.start, description=v.description or "",
         )
@@ -365,18 +368,24 @@ def gauss_seidel_order(names: list[str], edges: list[tuple[str, str, bool]]) -> 
             continue
         (strong if ft else weak)[t].add(s)
     order: list[str] = []
-    warnings: list[str] = []
+    broken: list[str] = []
     done: set[str] = set()
     while len(order) < len(names):
         pending = [n for n in names if n not in done]
         ready = [n for n in pending if strong[n] <= done]
         if not ready:
             n = min(pending, key=lambda n: (len(strong[n] - done), names.index(n)))
-            warnings.append(f"algebraic loop through direct feedthrough; {n} is stepped with inputs from the previous step")
+            broken.append(n)
             ready = [n]
         best = min(ready, key=lambda n: (len((weak[n] | strong[n]) - done), names.index(n)))
         order.append(best)
         done.add(best)
+    warnings = []
+    if broken:
+        warnings.append(
+            "algebraic loop through direct feedthrough (as the FMUs declare it: an output without "
+            "'dependencies' depends on every input); Gauss-Seidel steps " + ", ".join(broken)
+            + " with inputs from the previous step")
     return order, warnings
 
 

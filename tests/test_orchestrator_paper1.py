@@ -1,0 +1,200 @@
+"""Paper scenario 1 (Fig 4-13) and the realistic light-rail run on its timeline: all
+five FMUs (PowerSupply, two MotorGroups, VehicleDynamics, SlipController) over 270 s.
+Expected values come from DESIGN.md section 5 (the profile) and the paper's equations
+with Table 1, computed here."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import orchestrator
+
+G = 9.81
+#: Eq 4 with Table 1
+M_STC = 20000 + 32000 + 2 * 3 * (2 * 214 + 157 + 57) + 3 * 2500 + (120 + 60) * 4
+K0, K1, K2 = 1203.4, 21.9086, 5.184  # Eq 6, 7
+
+
+def reference_speed(t, phases):
+    """Piecewise-constant acceleration profile [(t_end, a), ...] -> v(t)."""
+    v, t0, out = 0.0, 0.0, np.zeros_like(t)
+    for t1, a in phases:
+        m = (t >= t0) & (t <= t1)
+        out[m] = v + a * (t[m] - t0)
+        v += a * (t1 - t0)
+        t0 = t1
+    return out
+
+
+#: DESIGN.md section 5, paper scenario 1: +0.35 (0-10 s), +0.12 (10-50), 0, -0.035
+#: (65-145), 0 in the curve, +0.05 (165-225), then braking to standstill (at 265 s)
+V_225 = 0.35 * 10 + 0.12 * 40 - 0.035 * 80 + 0.05 * 60
+PAPER1_PHASES = [(10, 0.35), (50, 0.12), (65, 0.0), (145, -0.035), (165, 0.0), (200, 0.05), (225, 0.05),
+                 (265, -V_225 / 40), (270, 0.0)]
+
+
+@pytest.fixture(scope="module")
+def paper1(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper1")
+    return orchestrator.run("paper1", out_dir=out)
+
+
+def between(result, t0, t1):
+    d = result.data
+    return d[(d.index >= t0) & (d.index <= t1)]
+
+
+def test_paper1_runs_complete(paper1):
+    assert paper1.complete, paper1.error
+    assert paper1.data.index[-1] == pytest.approx(270.0)
+
+
+def test_profile_is_the_design_profile(paper1):
+    t = paper1.data.index.to_numpy()
+    assert paper1.data["controller.v_ref"].to_numpy() == pytest.approx(reference_speed(t, PAPER1_PHASES), abs=1e-6)
+
+
+#: tolerance per phase [m/s] on |v - v_ref|, from SETTLE_S after the phase starts
+SPEED_TOLERANCE = 0.3
+SETTLE_S = 3.0
+#: Entering the 60 m curve adds Roeckl's 500/(60 - 30) N/kN = 10.5 kN (Eq 9) in one
+#: step, six times the running resistance, with the literal drive near its torque
+#: limit: the speed dips and is back within tolerance after 8 s.
+CURVE_SETTLE_S = 8.0
+
+
+@pytest.mark.parametrize("t0, t1", [(0, 10), (10, 50), (50, 65), (65, 145), (145, 165), (165, 200), (200, 225),
+                                    (225, 265), (265, 270)])
+def test_speed_follows_the_profile_in_every_phase(paper1, t0, t1):
+    w = between(paper1, t0 + (CURVE_SETTLE_S if t0 == 145 else SETTLE_S), t1)
+    err = np.abs(w["vehicle.v"].to_numpy() - reference_speed(w.index.to_numpy(), PAPER1_PHASES))
+    assert err.max() < SPEED_TOLERANCE, f"{t0}-{t1} s: max |v - v_ref| = {err.max():.3f} m/s"
+
+
+def test_standstill_at_the_end(paper1):
+    assert abs(paper1.data["vehicle.v"].iloc[-1]) < 0.05
+    assert paper1.summary["time_to_standstill_s"] == pytest.approx(265.0, abs=5.0)
+    # distance: the integral of the reference profile, within 1 %
+    t = np.linspace(0, 270, 27001)
+    assert paper1.summary["distance_m"] == pytest.approx(np.trapezoid(reference_speed(t, PAPER1_PHASES), t), rel=0.01)
+
+
+def test_dc_link_voltage_stays_in_the_network_range(paper1):
+    vdc = paper1.data["supply.v_dc"].to_numpy()
+    assert vdc.min() >= 500.0 and vdc.max() <= 900.0
+    assert paper1.summary["min_v_dc_V"] >= 500.0 and paper1.summary["max_v_dc_V"] <= 900.0
+
+
+def test_field_weakening_as_speed_rises(paper1):
+    """Fig 10/11: full field (uf/Rf of Table 1) at low speed, i_f falls as speed rises."""
+    i_f_full = 267.0 / 11.72
+    for m in ("motor_1", "motor_2"):
+        start = between(paper1, 0.5, 1.0)[f"{m}.i_f"].to_numpy()
+        assert start == pytest.approx(i_f_full, rel=0.05)
+        accel = between(paper1, 10.0, 50.0)
+        v, i_f = accel["vehicle.v"].to_numpy(), accel[f"{m}.i_f"].to_numpy()
+        assert i_f[-1] < 0.8 * i_f_full
+        assert np.corrcoef(v, i_f)[0, 1] < -0.8  # falls as speed rises
+        phi = accel[f"{m}.phi"].to_numpy()
+        assert phi[-1] < phi[0]
+
+
+def test_resistances_follow_eq_6_to_9(paper1):
+    # cruising 50-65 s on level straight track: F_R = k0 + k1 V + k2 V^2 (Eq 6, 7)
+    w = between(paper1, 55.0, 65.0)
+    v = w["vehicle.v"].to_numpy()
+    assert w["vehicle.f_resistance"].to_numpy() == pytest.approx(K0 + K1 * v + K2 * v ** 2, rel=1e-6)
+    # the 60 m curve, 146-165 s: Roeckl Eq 9 with Cr1 = 500, Cr2 = 30 (R < 350 m), N/kN
+    w = between(paper1, 146.0, 164.9)
+    assert w["vehicle.f_curve"].to_numpy() == pytest.approx(500 / (60 - 30) * M_STC * G / 1000, rel=1e-6)
+    # the 2 per mille grade, 166-199 s: Eq 8 with decision 5
+    w = between(paper1, 166.0, 199.0)
+    assert w["vehicle.f_grad"].to_numpy() == pytest.approx(M_STC * G * math.sin(math.atan(2 / 1000)), rel=1e-6)
+
+
+def test_energy_balance_closes(paper1):
+    s = paper1.summary
+    assert s["energy_from_line_J"] > 0
+    assert s["energy_balance_residual_J"] is not None, s.get("energy_balance_missing")
+    assert abs(s["energy_balance_residual_J"]) < 0.01 * abs(s["energy_from_line_J"])
+    assert abs(s["energy_balance_residual_relative"]) < 0.01
+
+
+def test_summary_numbers(paper1):
+    s = paper1.summary
+    assert s["top_speed_m_s"] == pytest.approx(V_225, abs=SPEED_TOLERANCE)
+    assert s["peak_armature_current_A"] <= 500.0 + 1.0  # iqm of Table 1 bounds braking, iref motoring
+    assert s["peak_line_current_A"] > 0
+    for key in ("energy_returned_to_line_J", "energy_brake_resistor_J", "energy_mechanical_brake_J",
+                "energy_losses_J"):
+        assert s[key] is not None and s[key] >= 0.0, key
+
+
+def test_paper_figures_written(paper1):
+    names = {p.name for p in paper1.out_dir.iterdir()}
+    for n in (4, 5, 6, 7, 8, 9, 10, 11, 12, 13):
+        assert any(name.startswith(f"fig{n:02d}_") and name.endswith(".png") for name in names), n
+
+
+# -- master properties on the five-FMU system, first 30 s --------------------------------------
+
+@pytest.fixture(scope="module")
+def short_gs():
+    return orchestrator.run("paper1", stop_time_s=30.0)
+
+
+def compare(a, b, cols, tol):
+    fa = a.data
+    fb = b.data.reindex(fa.index, method="nearest", tolerance=1e-9)
+    for col in cols:
+        x, y = fa[col].to_numpy(), fb[col].to_numpy()
+        ok = ~np.isnan(y)
+        assert ok.sum() > 0.9 * len(x)
+        rel = np.max(np.abs(x[ok] - y[ok])) / max(np.max(np.abs(x)), 1e-12)
+        assert rel < tol, f"{col}: {rel:.2e}"
+
+
+CHECKED = ("vehicle.v", "vehicle.x", "motor_1.i_a", "motor_1.i_f", "supply.v_dc", "supply.e_line")
+
+
+def test_jacobi_agrees_with_gauss_seidel(short_gs):
+    """Tolerance 1 % of each signal's largest value over 0-30 s."""
+    jac = orchestrator.run("paper1", stop_time_s=30.0, algorithm="jacobi")
+    assert jac.complete and short_gs.complete
+    compare(short_gs, jac, CHECKED, 1e-2)
+
+
+def test_halving_the_step_changes_little(short_gs):
+    """1e-3 s vs 5e-4 s over 0-30 s: within 1 % of each signal's largest value."""
+    fine = orchestrator.run("paper1", stop_time_s=30.0, step_s=5e-4)
+    assert fine.complete
+    compare(short_gs, fine, CHECKED, 1e-2)
+
+
+def test_set_override_reaches_the_fmu(tmp_path):
+    r = orchestrator.run("paper1", stop_time_s=1.0, overrides=["motor_1.Rq=0.1128", "supply.v_dc=700"])
+    assert r.complete
+    assert r.data["supply.v_dc"].iloc[0] == pytest.approx(700.0)
+
+
+# -- the realistic run --------------------------------------------------------------------------
+
+@pytest.mark.xfail(strict=False, reason=(
+    "FMU/model problem reported to the lead: with the per-unit Burckhardt curve "
+    "(adhesion_variant 1) mu is clamped to 0 beyond lambda ~ 0.054, and the profile-tracking "
+    "controller (control_mode 0) has no wheel-slip protection, so the wheels spin up at "
+    "start (slip ~ 6 at 0.5 s, mu = 0) and the vehicle never moves"))
+def test_realistic_run_regenerates(tmp_path):
+    r = orchestrator.run("realistic1", out_dir=tmp_path / "realistic1", plots=False)
+    assert r.complete, r.error
+    s = r.summary
+    assert s["top_speed_m_s"] == pytest.approx(20.0, abs=0.5)  # 72 km/h of DESIGN section 5
+    assert s["energy_returned_to_line_J"] > 0.1 * s["energy_drawn_from_line_J"]
+    assert abs(s["energy_balance_residual_J"]) < 0.01 * s["energy_drawn_from_line_J"]
+    assert 500.0 <= s["min_v_dc_V"] and s["max_v_dc_V"] <= 900.0
+    # per-unit adhesion (decision 4): creep stays near 1 % and below lambda* = ln(a1 a2 100/(a3 100))/(100 a2)
+    lam_star = (math.log(0.4048 * 201.48) - math.log(7.51)) / 201.48
+    slip = r.data["vehicle.slip"].to_numpy()[r.data["vehicle.v"].to_numpy() > 1.0]
+    assert np.max(np.abs(slip)) < lam_star

@@ -1,0 +1,290 @@
+"""Paper scenario 2 (Fig 14-18): the super-twisting slip controller (Eq 19-21) drives
+the wheelset from V(0) = 10.5 m/s, omega_w(0) = 50 rad/s through dry, wet (10 s) and
+low (20 s) rail. Expected values come from Eq 12 and Eq 20 with Table 1, computed
+here; plus the master's properties on this two-FMU system (Jacobi vs Gauss-Seidel,
+step halving, multi-rate, Model Exchange, swapping in a copied FMU)."""
+from __future__ import annotations
+
+import json
+import math
+import shutil
+
+import numpy as np
+import pytest
+
+import orchestrator
+from orchestrator import fmu_path
+from orchestrator.scenario import builtin_scenarios
+
+#: Table 1: Burckhardt (alpha1, alpha2, alpha3) per rail condition, Eq 12
+TABLE1 = {0: (0.4048, 2.0148, 0.0751), 1: (0.1417, 2.0148, 0.0263), 2: (0.0405, 2.0147, 0.0075)}
+WINDOWS = {0: (0.0, 10.0), 1: (10.0, 20.0), 2: (20.0, 30.0)}
+
+
+def lambda_star(a1, a2, a3):
+    """Eq 20."""
+    return (math.log(a1 * a2) - math.log(a3)) / a2
+
+
+def mu_of(lam, a1, a2, a3):
+    """Eq 12, lambda >= 0."""
+    return a1 * (1.0 - math.exp(-a2 * lam)) - a3 * lam
+
+
+@pytest.fixture(scope="module")
+def paper2(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper2")
+    return orchestrator.run("paper2", out_dir=out)
+
+
+def window(result, cond, settle_s):
+    """Rows of a rail-condition window after settle_s seconds in it."""
+    t0, t1 = WINDOWS[cond]
+    d = result.data
+    return d[(d.index >= t0 + settle_s) & (d.index < t1)]
+
+
+def test_paper2_runs_complete(paper2):
+    assert paper2.complete, paper2.error
+    assert paper2.data.index[-1] == pytest.approx(30.0)
+    assert paper2.summary["complete"] is True
+
+
+@pytest.mark.parametrize("cond", [0, 1, 2], ids=["dry", "wet", "low"])
+def test_slip_converges_to_optimal_slip(paper2, cond):
+    """Fig 17: the slip of Eq 5 converges to lambda* in each window: within 1 % of
+    lambda* over the window's last 3 s, within 0.3 % at its end, and the error shrinks
+    through the window. (On the flat top of the curve 1 % in slip is 0.01 % in mu;
+    the controller tracks the ramp of (1 + lambda*) V / r0 with a slowly vanishing lag.)"""
+    lam_opt = lambda_star(*TABLE1[cond])
+    late = window(paper2, cond, settle_s=7.0)
+    slip = late["vehicle.slip"].to_numpy()
+    assert np.all(np.abs(slip - lam_opt) < 0.01 * lam_opt), (slip.min(), slip.max(), lam_opt)
+    assert abs(slip[-1] - lam_opt) < 0.003 * lam_opt
+    err = np.abs(window(paper2, cond, settle_s=1.0)["vehicle.slip"].to_numpy() - lam_opt)
+    assert err[-1] < 0.5 * err[0]
+    assert late["controller.lambda_opt"].to_numpy() == pytest.approx(lam_opt, rel=1e-6)
+
+
+@pytest.mark.parametrize("cond", [0, 1, 2], ids=["dry", "wet", "low"])
+def test_adhesion_reaches_its_maximum(paper2, cond):
+    """Fig 15/18: mu converges to the neighbourhood of mu* = mu(lambda*)."""
+    a = TABLE1[cond]
+    mu_star = mu_of(lambda_star(*a), *a)
+    mu = window(paper2, cond, settle_s=3.0)["vehicle.mu"].to_numpy()
+    assert np.all(mu > 0.999 * mu_star) and np.all(mu <= mu_star * (1 + 1e-9)), (mu.min(), mu_star)
+
+
+def test_vehicle_accelerates_with_the_peak_adhesion_force(paper2):
+    """Eq 10/11 with decision 1: dV/dt = (mu* F_N - F_R)/m_stc; F_N = (l/(n m)) m_stc g."""
+    d = paper2.data
+    w = window(paper2, 0, settle_s=3.0)
+    a = TABLE1[0]
+    mu_star = mu_of(lambda_star(*a), *a)
+    m_stc = 20000 + 32000 + 2 * 3 * (2 * 214 + 157 + 57) + 3 * 2500 + (120 + 60) * 4  # Eq 4, Table 1
+    f_n = 4 / 6 * m_stc * 9.81
+    v = w["vehicle.v"].to_numpy()
+    f_res = 1203.4 + 21.9086 * v + 5.184 * v ** 2  # Eq 6, 7 (straight, level)
+    expected = (mu_star * f_n - f_res) / m_stc
+    assert w["vehicle.a"].to_numpy() == pytest.approx(expected, rel=2e-3)
+    assert d["vehicle.v"].iloc[0] == pytest.approx(10.5)
+    assert d["vehicle.omega_w"].iloc[0] == pytest.approx(50.0)
+
+
+def test_summary_slip_statistics(paper2):
+    s = paper2.summary["slip_by_rail_condition"]
+    assert list(s) == ["dry", "wet", "low"]
+    for cond, name in ((0, "dry"), (1, "wet"), (2, "low")):
+        assert s[name]["duration_s"] == pytest.approx(10.0, abs=0.01)
+        assert s[name]["slip_end"] == pytest.approx(lambda_star(*TABLE1[cond]), rel=0.01)
+
+
+def test_outputs_written(paper2):
+    out = paper2.out_dir
+    for name in ("results.csv", "results.parquet", "summary.json", "fig14_wheel_vehicle_speed.png",
+                 "fig15_adhesion_coefficient.png", "fig16_control_torque.png", "fig17_slip_vs_optimal.png",
+                 "fig18_mu_lambda.png"):
+        assert (out / name).is_file(), name
+    assert not (out / "INCOMPLETE").exists()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] is True
+    import pandas as pd
+    back = pd.read_parquet(out / "results.parquet")
+    assert list(back.columns) == list(paper2.data.columns)
+    assert len(back) == len(paper2.data)
+
+
+# -- master properties ----------------------------------------------------------------------
+
+def max_rel_diff(a, b, col):
+    x, y = a.data[col].to_numpy(), b.data[col].to_numpy()
+    n = min(len(x), len(y))
+    return float(np.max(np.abs(x[:n] - y[:n])) / np.max(np.abs(x[:n])))
+
+
+def test_jacobi_and_gauss_seidel_agree(paper2):
+    """Tolerance: 0.5 % of the largest value on speeds and slip, 1 % on the control
+    torque (whose largest differences are in the first milliseconds, where Jacobi
+    feeds the controller one step older speeds)."""
+    jac = orchestrator.run("paper2", algorithm="jacobi")
+    assert jac.complete
+    for col in ("vehicle.v", "vehicle.omega_w", "vehicle.slip"):
+        assert max_rel_diff(paper2, jac, col) < 5e-3, col
+    assert max_rel_diff(paper2, jac, "controller.torque_ref") < 1e-2
+
+
+def test_halving_the_step_changes_little(paper2):
+    """Step 1e-3 s vs 5e-4 s: within 0.5 % (speeds, slip, torque) at common times."""
+    fine = orchestrator.run("paper2", step_s=5e-4, overrides=None)
+    assert fine.complete
+    # fine records every 5 steps of 0.5 ms: compare at the coarse run's times
+    f = fine.data.reindex(paper2.data.index, method="nearest", tolerance=1e-9)
+    for col in ("vehicle.v", "vehicle.omega_w", "vehicle.slip", "controller.torque_ref"):
+        x, y = paper2.data[col].to_numpy(), f[col].to_numpy()
+        ok = ~np.isnan(y)
+        assert ok.sum() > 0.9 * len(x)
+        assert np.max(np.abs(x[ok] - y[ok])) / np.max(np.abs(x)) < 5e-3, col
+
+
+def scenario_doc(name="paper2"):
+    return json.loads(builtin_scenarios()[name].read_text())
+
+
+def test_multi_rate_controller(paper2, tmp_path):
+    """The controller communicating every 5 base steps gives the same slip story."""
+    doc = scenario_doc()
+    doc["components"]["controller"]["step_multiple"] = 5
+    p = tmp_path / "multirate.json"
+    p.write_text(json.dumps(doc))
+    mr = orchestrator.run(p)
+    assert mr.complete
+    for cond in (0, 1, 2):
+        slip = window(mr, cond, settle_s=7.0)["vehicle.slip"].to_numpy()
+        assert np.all(np.abs(slip - lambda_star(*TABLE1[cond])) < 0.01 * lambda_star(*TABLE1[cond]))
+    assert max_rel_diff(paper2, mr, "vehicle.v") < 5e-3
+
+
+def test_model_exchange_vehicle_integrated_by_the_master(paper2, tmp_path):
+    """The vehicle through its Model Exchange interface (master's RK4) agrees with CS."""
+    doc = scenario_doc()
+    doc["components"]["vehicle"]["interface"] = "model-exchange"
+    doc["components"]["vehicle"]["solver_step_s"] = 2.5e-4
+    p = tmp_path / "me.json"
+    p.write_text(json.dumps(doc))
+    me = orchestrator.run(p)
+    assert me.complete, me.error
+    for col in ("vehicle.v", "vehicle.omega_w", "vehicle.slip"):
+        assert max_rel_diff(paper2, me, col) < 5e-3, col
+
+
+def test_component_swap_to_a_copied_fmu(paper2, tmp_path):
+    """Pointing the vehicle at another .fmu file (a copy) runs unchanged."""
+    vendor = tmp_path / "vendor"
+    vendor.mkdir()
+    shutil.copy(fmu_path("VehicleDynamics"), vendor / "VendorVehicle.fmu")
+    doc = scenario_doc()
+    doc["components"]["vehicle"]["fmu"] = "vendor/VendorVehicle.fmu"
+    p = tmp_path / "swapped.json"
+    p.write_text(json.dumps(doc))
+    swapped = orchestrator.run(p)
+    assert swapped.complete
+    assert swapped.data.equals(paper2.data)
+
+
+# -- failures during the run -------------------------------------------------------------
+
+def coasting(tmp_path, signals, stop=2.0):
+    doc = {
+        "start_time_s": 0.0, "stop_time_s": stop,
+        "components": {"vehicle": {"fmu": "VehicleDynamics", "start_values": {"v": 5.0, "omega_w": 14.7}}},
+        "signals": signals,
+        "algorithm": {"step_s": 0.001},
+        "recording": {"decimation": 10},
+    }
+    p = tmp_path / "coast.json"
+    p.write_text(json.dumps(doc))
+    return p
+
+
+def test_fmu_error_stops_the_run_and_keeps_the_data(tmp_path, caplog):
+    """An FMU returning Error: message names component, call and time; data kept,
+    files marked incomplete."""
+    p = coasting(tmp_path, {"curve": {"type": "time_table", "interpolation": "step", "time_s": [0, 1.0],
+                                      "values": [0, 20], "to": ["vehicle.curve_radius"]}})
+    out = tmp_path / "out"
+    r = orchestrator.run(p, out_dir=out)
+    assert not r.complete
+    assert r.error.startswith("vehicle: ") and "t = 1 s" in r.error and "Error" in r.error
+    assert "curve_radius" in r.error  # the FMU's own log message is carried along
+    assert r.data.index[-1] == pytest.approx(1.0)
+    assert len(r.data) == 101
+    names = {f.name for f in out.iterdir()}
+    assert {"results.INCOMPLETE.csv", "results.INCOMPLETE.parquet", "summary.json", "INCOMPLETE"} <= names
+    assert "results.csv" not in names and "results.parquet" not in names
+    s = json.loads((out / "summary.json").read_text())
+    assert s["complete"] is False and "vehicle" in s["error"]
+    assert "orchestrator.fmu.vehicle" in [rec.name for rec in caplog.records]
+
+
+def test_nan_in_an_exchanged_signal_stops_the_run(tmp_path):
+    p = coasting(tmp_path, {"torque": {"type": "time_table", "time_s": [0, 0.5], "values": [0.0, float("nan")],
+                                       "interpolation": "step", "to": ["vehicle.torque_1"]}})
+    r = orchestrator.run(p, out_dir=tmp_path / "out")
+    assert not r.complete
+    assert "signal" in r.error and "torque" in r.error and "t = 0.5 s" in r.error and "nan" in r.error
+    assert r.data.index[-1] == pytest.approx(0.49)
+    assert (tmp_path / "out" / "INCOMPLETE").is_file()
+
+
+def test_cli_run_failure_exit_code(tmp_path):
+    from orchestrator.cli import main
+    p = coasting(tmp_path, {"curve": {"type": "time_table", "interpolation": "step", "time_s": [0, 0.5],
+                                      "values": [0, 20], "to": ["vehicle.curve_radius"]}}, stop=1.0)
+    assert main(["run", str(p), "--out", str(tmp_path / "o"), "--quiet"]) == 1
+    assert (tmp_path / "o" / "INCOMPLETE").is_file()
+
+
+def test_warning_status_is_logged_not_fatal(caplog):
+    from orchestrator.master import Fmi2Instance
+    inst = Fmi2Instance.__new__(Fmi2Instance)
+    inst.name, inst.logs = "motor_1", None
+    inst.check(1, "fmi2DoStep", 2.5)
+    assert "fmi2DoStep returned Warning at t = 2.5 s" in caplog.text
+    assert caplog.records[-1].name == "orchestrator.fmu.motor_1"
+
+
+def test_cli_run_builtin_by_name(tmp_path, capsys):
+    from orchestrator.cli import main
+    out = tmp_path / "cli"
+    assert main(["run", "paper2", "--stop", "1.0", "--out", str(out), "--set", "controller.gamma1=300"]) == 0
+    assert (out / "results.csv").is_file() and (out / "summary.json").is_file()
+    assert (out / "fig18_mu_lambda.png").is_file()
+    printed = capsys.readouterr().out
+    assert "distance_m" in printed and str(out) in printed
+
+
+def test_cli_list(capsys):
+    from orchestrator.cli import main
+    assert main(["list"]) == 0
+    text = capsys.readouterr().out
+    for name in ("paper1", "realistic1", "paper2", "PowerSupply", "MotorGroup", "VehicleDynamics",
+                 "SlipController", "torque_ref", "v_dc"):
+        assert name in text
+
+
+def test_fmi3_versions_of_the_fmus_give_the_same_run(paper2, tmp_path):
+    """The master drives FMI 3.0 Co-Simulation FMUs too: the FMI 3.0 builds of the same
+    models (fmu_dir()/fmi3/) swapped in give the same results."""
+    from orchestrator import fmu_dir
+    fmi3 = fmu_dir() / "fmi3"
+    if not (fmi3 / "VehicleDynamics.fmu").is_file() or not (fmi3 / "SlipController.fmu").is_file():
+        pytest.skip(f"no FMI 3.0 builds in {fmi3}")
+    doc = scenario_doc()
+    doc["components"]["vehicle"]["fmu"] = str(fmi3 / "VehicleDynamics.fmu")
+    doc["components"]["controller"]["fmu"] = str(fmi3 / "SlipController.fmu")
+    p = tmp_path / "fmi3.json"
+    p.write_text(json.dumps(doc))
+    r = orchestrator.run(p)
+    assert r.complete, r.error
+    for col in ("vehicle.v", "vehicle.slip", "controller.torque_ref"):
+        assert max_rel_diff(paper2, r, col) < 1e-9, col
