@@ -181,12 +181,10 @@ def test_set_override_reaches_the_fmu(tmp_path):
 
 # -- the realistic run --------------------------------------------------------------------------
 
-@pytest.mark.xfail(strict=False, reason=(
-    "FMU/model problem reported to the lead: with the per-unit Burckhardt curve "
-    "(adhesion_variant 1) mu is clamped to 0 beyond lambda ~ 0.054, and the profile-tracking "
-    "controller (control_mode 0) has no wheel-slip protection, so the wheels spin up at "
-    "start (slip ~ 6 at 0.5 s, mu = 0) and the vehicle never moves"))
 def test_realistic_run_regenerates(tmp_path):
+    """DESIGN section 5: Rq = 0.1128 Ohm, per-unit adhesion, up to 72 km/h and back,
+    with regenerated energy returned to the line. The controller runs profile
+    tracking with super-twisting slip protection (control_mode 2)."""
     r = orchestrator.run("realistic1", out_dir=tmp_path / "realistic1", plots=False)
     assert r.complete, r.error
     s = r.summary
