@@ -381,3 +381,20 @@ def test_runs_in_libcosim(model_identifier, fmu_path):
     for name in ex.outputs:
         expected = ref[name][-1]
         assert got["values"][name] == pytest.approx(expected, rel=1e-6, abs=1e-9), name
+
+
+def test_state_outputs_declare_no_feedthrough(loaded):
+    """Outputs that are continuous states depend on nothing but themselves, so a master
+    can order Gauss-Seidel steps without seeing algebraic loops through them."""
+    md = loaded.md
+    states = {d.variable.derivative.name for d in md.derivatives}
+    outputs = {o.variable.name: o for o in md.outputs}
+    state_outputs = states & set(outputs)
+    assert state_outputs, "no output is a state"
+    for name in state_outputs:
+        deps = [d.name for d in outputs[name].dependencies]
+        assert deps == [name], f"{name} declares dependencies {deps}"
+    inputs = {v.name for v in md.modelVariables if v.causality == "input"}
+    for o in md.outputs:
+        if o.dependencies:  # declared: never an input for state-only outputs
+            assert not inputs & {d.name for d in o.dependencies}, o.variable.name

@@ -46,6 +46,9 @@
     X(T_REAL, der_e_brake_resistor, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_brake_resistor") \
     X(T_REAL, der_e_loss_line, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_loss_line")
 
+/* Outputs computed from the states alone (no direct feedthrough), see model.h. */
+#define MODEL_STATE_ONLY_OUTPUTS(O) O(e_capacitor) O(e_inductor)
+
 #define MODEL_STATES(S) \
     S(v_dc, der_v_dc) \
     S(i_line, der_i_line) \

@@ -83,6 +83,30 @@ static int is_state(int k) {
     return 0;
 }
 
+static int state_only_output(int k) {
+#define O(name) if (k == VR_##name) return 1;
+    MODEL_STATE_ONLY_OUTPUTS(O)
+#undef O
+    return is_state(k);
+}
+
+/* dependencies="..." of an output that depends on states only: the state itself when
+ * the output is a state, else every state (FMI 2.0: 1-based indices, FMI 3.0: value
+ * references). Nothing is printed for outputs with direct feedthrough (they may
+ * depend on every known). */
+static void print_dependencies(int k, int base) {
+    int i, j, first = 1;
+    if (!state_only_output(k)) return;
+    printf(" dependencies=\"");
+    for (i = 0; i < NX; i++)
+        for (j = 0; j < NUMBER_OF_VARIABLES; j++)
+            if (MODEL_VARS[j].offset == STATE_OFFSET[i] && (!is_state(k) || j == k)) {
+                printf(first ? "%d" : " %d", j + base);
+                first = 0;
+            }
+    printf("\"");
+}
+
 static int has_start(const VarInfo *v) {
     return v->causality == C_INPUT || v->causality == C_PARAMETER || v->initial == I_EXACT || v->initial == I_APPROX;
 }
@@ -216,7 +240,11 @@ static int describe_fmi2(void) {
 
     printf("  <ModelStructure>\n    <Outputs>\n");
     for (k = 0; k < NUMBER_OF_VARIABLES; k++)
-        if (MODEL_VARS[k].causality == C_OUTPUT) printf("      <Unknown index=\"%d\"/>\n", k + 1);
+        if (MODEL_VARS[k].causality == C_OUTPUT) {
+            printf("      <Unknown index=\"%d\"", k + 1);
+            print_dependencies(k, 1);
+            printf("/>\n");
+        }
     printf("    </Outputs>\n    <Derivatives>\n");
     for (i = 0; i < NX; i++)
         for (k = 0; k < NUMBER_OF_VARIABLES; k++)
@@ -285,7 +313,11 @@ static int describe_fmi3(void) {
 
     printf("  <ModelStructure>\n");
     for (k = 0; k < NUMBER_OF_VARIABLES; k++)
-        if (MODEL_VARS[k].causality == C_OUTPUT) printf("    <Output valueReference=\"%d\"/>\n", k);
+        if (MODEL_VARS[k].causality == C_OUTPUT) {
+            printf("    <Output valueReference=\"%d\"", k);
+            print_dependencies(k, 0);
+            printf("/>\n");
+        }
     for (i = 0; i < NX; i++)
         for (k = 0; k < NUMBER_OF_VARIABLES; k++)
             if (MODEL_VARS[k].offset == DERIVATIVE_OFFSET[i]) printf("    <ContinuousStateDerivative valueReference=\"%d\"/>\n", k);

@@ -36,6 +36,15 @@ typedef enum { I_NONE, I_EXACT, I_APPROX, I_CALCULATED } Initial;
 
 #include "variables.h"
 
+/* Outputs that are algebraic functions of the continuous states only (no direct
+ * feedthrough from inputs), listed by a model as O(name) so modelDescription.xml can
+ * declare their dependencies; outputs that are states are detected by themselves.
+ * A master uses this to order Gauss-Seidel steps and to see that no algebraic loop
+ * passes through them. */
+#ifndef MODEL_STATE_ONLY_OUTPUTS
+#define MODEL_STATE_ONLY_OUTPUTS(O)
+#endif
+
 #ifndef MODEL_NUMBER_OF_EVENT_INDICATORS
 #define MODEL_NUMBER_OF_EVENT_INDICATORS 0
 #endif
