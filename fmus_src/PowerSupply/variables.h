@@ -46,8 +46,8 @@
     X(T_REAL, der_e_brake_resistor, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_brake_resistor") \
     X(T_REAL, der_e_loss_line, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_loss_line")
 
-/* Outputs computed from the states alone (no direct feedthrough), see model.h. */
-#define MODEL_STATE_ONLY_OUTPUTS(O) O(e_capacitor) O(e_inductor)
+/* Outputs without direct feedthrough: D(output) from the states alone, see model.h. */
+#define MODEL_OUTPUT_DEPENDENCIES(D) D(e_capacitor) D(e_inductor)
 
 #define MODEL_STATES(S) \
     S(v_dc, der_v_dc) \

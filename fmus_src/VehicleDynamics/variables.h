@@ -130,8 +130,8 @@
     X(T_REAL, der_e_bearing, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_bearing") \
     X(T_REAL, der_e_gear, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_gear")
 
-/* Outputs computed from the states alone (no direct feedthrough), see model.h. */
-#define MODEL_STATE_ONLY_OUTPUTS(O) O(omega_m) O(slip) O(slip_norm) O(e_kinetic)
+/* Outputs without direct feedthrough: D(output) from the states alone, see model.h. */
+#define MODEL_OUTPUT_DEPENDENCIES(D) D(omega_m) D(slip) D(slip_norm) D(e_kinetic)
 
 #define MODEL_STATES(S) \
     S(v, der_v) \

@@ -83,27 +83,46 @@ static int is_state(int k) {
     return 0;
 }
 
-static int state_only_output(int k) {
-#define O(name) if (k == VR_##name) return 1;
-    MODEL_STATE_ONLY_OUTPUTS(O)
-#undef O
-    return is_state(k);
+/* The table of MODEL_OUTPUT_DEPENDENCIES: output, then the inputs it depends on. */
+typedef struct {
+    int output;
+    int inputs[16];
+    int n_inputs;
+} OutputDeps;
+
+#define D(name, ...) {VR_##name, {0, ##__VA_ARGS__}, (int)(sizeof((int[]){0, ##__VA_ARGS__}) / sizeof(int)) - 1},
+static const OutputDeps OUTPUT_DEPS[] = {
+    MODEL_OUTPUT_DEPENDENCIES(D)
+    {-1, {0}, 0}};
+#undef D
+
+static const OutputDeps *declared_deps(int k) {
+    for (size_t i = 0; OUTPUT_DEPS[i].output >= 0; i++)
+        if (OUTPUT_DEPS[i].output == k) return &OUTPUT_DEPS[i];
+    return NULL;
 }
 
-/* dependencies="..." of an output that depends on states only: the state itself when
- * the output is a state, else every state (FMI 2.0: 1-based indices, FMI 3.0: value
- * references). Nothing is printed for outputs with direct feedthrough (they may
- * depend on every known). */
+/* dependencies="..." of an output (FMI 2.0: 1-based indices, FMI 3.0: value
+ * references): a state output depends on itself; a declared output on every state
+ * and its listed inputs; nothing is printed for the others (they may depend on every
+ * known). */
 static void print_dependencies(int k, int base) {
     int i, j, first = 1;
-    if (!state_only_output(k)) return;
+    const OutputDeps *d = declared_deps(k);
+    if (!is_state(k) && !d) return;
     printf(" dependencies=\"");
-    for (i = 0; i < NX; i++)
-        for (j = 0; j < NUMBER_OF_VARIABLES; j++)
-            if (MODEL_VARS[j].offset == STATE_OFFSET[i] && (!is_state(k) || j == k)) {
-                printf(first ? "%d" : " %d", j + base);
-                first = 0;
-            }
+    for (j = 0; j < NUMBER_OF_VARIABLES; j++) {
+        int dep = 0;
+        if (is_state(k)) dep = j == k;
+        else {
+            dep = is_state(j);
+            for (i = 1; i <= d->n_inputs; i++) dep |= d->inputs[i] == j;
+        }
+        if (dep) {
+            printf(first ? "%d" : " %d", j + base);
+            first = 0;
+        }
+    }
     printf("\"");
 }
 

@@ -36,13 +36,14 @@ typedef enum { I_NONE, I_EXACT, I_APPROX, I_CALCULATED } Initial;
 
 #include "variables.h"
 
-/* Outputs that are algebraic functions of the continuous states only (no direct
- * feedthrough from inputs), listed by a model as O(name) so modelDescription.xml can
- * declare their dependencies; outputs that are states are detected by themselves.
- * A master uses this to order Gauss-Seidel steps and to see that no algebraic loop
- * passes through them. */
-#ifndef MODEL_STATE_ONLY_OUTPUTS
-#define MODEL_STATE_ONLY_OUTPUTS(O)
+/* Declared dependencies of outputs, so modelDescription.xml can say which outputs
+ * have no direct feedthrough from (some) inputs: a model lists D(output) for an output
+ * computed from the continuous states alone, or D(output, input_a, input_b) for one
+ * that depends on the states and those inputs only. Outputs that are states are
+ * detected by themselves; outputs not listed may depend on every input. A master uses
+ * this to order Gauss-Seidel steps and to see which algebraic loops are real. */
+#ifndef MODEL_OUTPUT_DEPENDENCIES
+#define MODEL_OUTPUT_DEPENDENCIES(D)
 #endif
 
 #ifndef MODEL_NUMBER_OF_EVENT_INDICATORS
