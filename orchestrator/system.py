@@ -398,6 +398,43 @@ def _edges(components: dict[str, Component], connections: list[Connection]) -> l
     return edges
 
 
+def algebraic_loops(components: dict[str, Component], connections: list[Connection]) -> list[list[str]]:
+    """Cycles of direct feedthrough at the level of variables: connection edges
+    (output -> input) and each FMU's declared input -> output dependencies. A cycle is
+    a real algebraic loop, which a fixed-step master can only break with a delay.
+    Returns each loop once as a list of 'instance.variable' names."""
+    graph: dict[str, set[str]] = {}
+    for c in connections:
+        graph.setdefault(c.source.ref, set()).add(c.target.ref)
+    for comp in components.values():
+        for out, ins in comp.feedthrough.items():
+            for i in ins:
+                graph.setdefault(f"{comp.name}.{i}", set()).add(f"{comp.name}.{out}")
+    loops, seen_sets = [], set()
+    state: dict[str, int] = {}   # 1 on the DFS stack, 2 done
+    stack: list[str] = []
+
+    def visit(n: str) -> None:
+        state[n] = 1
+        stack.append(n)
+        for m in sorted(graph.get(n, ())):
+            if state.get(m) == 1:
+                cycle = stack[stack.index(m):]
+                key = frozenset(cycle)
+                if key not in seen_sets:
+                    seen_sets.add(key)
+                    loops.append(list(cycle))
+            elif m not in state:
+                visit(m)
+        stack.pop()
+        state[n] = 2
+
+    for n in sorted(graph):
+        if n not in state:
+            visit(n)
+    return loops
+
+
 def _check_order(sc: Scenario, names: list[str]) -> list[str]:
     order = sc.order
     if sorted(order) != sorted(names):
@@ -438,10 +475,14 @@ def build_system(sc: Scenario) -> System:
     record = _recorded_variables(sc, components, file)
     names = list(components)
     if sc.order:
-        order, order_warnings = _check_order(sc, names), []
+        order = _check_order(sc, names)
     else:
-        order, order_warnings = gauss_seidel_order(names, _edges(components, connections))
-    warnings = list(order_warnings)
+        # the component-level order; whether a loop is real is decided per variable
+        order, _ = gauss_seidel_order(names, _edges(components, connections))
+    warnings = [
+        "algebraic loop through direct feedthrough (" + " -> ".join(loop + loop[:1])
+        + "): the master breaks it with a one-step delay"
+        for loop in algebraic_loops(components, connections)]
     unconnected = [v.ref for comp in components.values() for v in comp.inputs() if v.ref not in fed]
     if unconnected:
         warnings.append("unconnected inputs (they keep their start values): " + ", ".join(unconnected))

@@ -199,3 +199,26 @@ def test_optimal_slip_is_the_maximum_of_eq12():
     a1, a2, a3 = BURCKHARDT_TABLE1["dry"]
     assert burckhardt_mu(np.array([-0.5]), *a)[0] < 0
     assert math.isclose(float(burckhardt_mu(np.array([50.0]), a1, a2, a3)[0]), 0.0)
+
+
+def test_algebraic_loops_are_found_per_variable():
+    """A component-level cycle is not a loop unless the feedthrough chains close at the
+    level of variables (paper 1: controller.torque_max -> torque_ref -> motor -> i_dc,
+    while motor.torque_max does not depend on torque_ref)."""
+    from types import SimpleNamespace as NS
+
+    from orchestrator.system import algebraic_loops
+
+    def conn(a, b):
+        return NS(source=NS(ref=a), target=NS(ref=b))
+
+    comps = {
+        "ctrl": NS(name="ctrl", feedthrough={"torque_ref": {"torque_max"}}),
+        "motor": NS(name="motor", feedthrough={"i_dc": {"torque_ref"}, "torque_max": set()}),
+    }
+    conns = [conn("ctrl.torque_ref", "motor.torque_ref"), conn("motor.torque_max", "ctrl.torque_max")]
+    assert algebraic_loops(comps, conns) == []
+    comps["motor"].feedthrough["torque_max"] = {"torque_ref"}
+    loops = algebraic_loops(comps, conns)
+    assert len(loops) == 1
+    assert set(loops[0]) == {"ctrl.torque_max", "ctrl.torque_ref", "motor.torque_ref", "motor.torque_max"}

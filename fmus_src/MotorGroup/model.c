@@ -1,0 +1,396 @@
+/* MotorGroup physics. Paper section 1 (control structure), section 2.2 (power circuit,
+ * Figures 2 and 3), Eq 13/16 (flux), Eq 15 (torque); DESIGN.md section 3 and
+ * decisions 8 (flux), 9 (Rq), 10 (Kt, Ke), 11 (DC-link current), 13 (excitation
+ * source), 14 (gains).
+ *
+ * Armature circuit of the group (two motors in series with the TMI filter):
+ *   (Lq+L2) di_a/dt = v_a - (Rq+R2)*i_a - e_b,     e_b = 2*Ke*phi*omega_m
+ * GTO chopper, averaged over a switching period:
+ *   motoring (field positive):  v_a = duty*v_dc,        i_dc = duty*i_a
+ *   braking  (field reversed):  v_a = -(1-duty)*v_dc,   i_dc = -(1-duty)*i_a
+ *   (GTO on shorts the armature through D5/D7; GTO off returns the current through
+ *   the diodes to the DC link, Figure 3.) In both, v_dc*i_dc = v_a*i_a.
+ * i_a >= 0 always: the GTO and the diodes conduct one way; in braking the torque
+ * reverses with the field, not with the current (section 2.2).
+ * Excitation: ideal controlled source v_f in [-uf, uf], Lf di_f/dt = v_f - Rf*i_f.
+ * Flux (Eq 13, decision 8): phi = sign(i_f)*max(0, a*(1-exp(-b|i_f|)) - aa*|i_a|^nn)/100.
+ * Torque of the group (Eq 15, two motors): torque = 2*Kt*phi*i_a.
+ *
+ * Control (section 1): torque_ref -> i_a_ref through the flux, a PI on i_a_ref - i_a
+ * gives the duty; the induced-voltage reference e_b_ref from v_dc and i_a_ref, a PI
+ * on e_b_ref - |e_b| gives the field current reference (field weakening), a PI on
+ * i_f_ref - i_f gives v_f. All three PIs are continuous states with back-calculation
+ * anti-windup (tracking time constant = the PI's integral time Ti = Kp/Ki, so a
+ * saturated integrator settles at the limit).
+ *
+ * Field reversal for braking (section 2.2): first the armature current is brought to
+ * zero, then the excitation is reversed, then the current is re-established. A
+ * discrete sequence (reversal_phase) whose switches are all behind event indicators.
+ */
+#include "model.h"
+
+enum { REVERSAL_RUNNING = 0, REVERSAL_ZEROING = 1, REVERSAL_FIELD = 2 };
+
+#define OMEGA_SCHEDULE_MIN 1.0   /* rad/s: speed floor of the field-weakening gain schedule */
+#define WEAKENING_ERROR_MAX 50.0 /* A: bound of the scheduled field-weakening error */
+#define VDC_DIVISION_MIN 1.0     /* V: v_dc floor when converting a voltage into a duty */
+#define CARRIER_MARGIN 1e-6      /* carrier spans [m, 1-m]: duty 0 and 1 never touch it */
+#define MODE_ITERATIONS 8
+/* An importer's root finder (e.g. CVODE) locates a crossing to about 1e-14 relative in
+ * time and may stop just before it; the switching conditions therefore accept values
+ * this close to their threshold, so the switch happens at the located event and is not
+ * lost (the finder does not report a crossing again right after an event). */
+#define EVENT_TOL_CURRENT 1e-6   /* A */
+#define EVENT_TOL_VOLTAGE 1e-5   /* V */
+#define EVENT_TOL_TORQUE 1e-6    /* N.m, at most half the deadband */
+#define PWM_LOOKAHEAD 1e-9       /* s: the gate is decided just after the event time */
+
+static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+/* Eq 13 saturation term a*(1 - exp(-b|i_f|)). */
+static double flux_saturation(const ModelData *m, double i_f) {
+    return m->a * (1.0 - exp(-m->b * fabs(i_f)));
+}
+
+/* Eq 13 with the armature reaction, |phi| in Wb, from the saturation term. */
+static double flux_magnitude(const ModelData *m, double saturation, double i_q) {
+    const double s = saturation - m->aa * pow(fabs(i_q), m->nn);
+    return s > 0.0 ? s / 100.0 : 0.0;
+}
+
+/* Eq 13 / 16 (DESIGN decision 8): phi(i_f, i_q), signed like i_f. */
+static double flux(const ModelData *m, double i_f, double i_q) {
+    const double p = flux_magnitude(m, flux_saturation(m, i_f), i_q);
+    return i_f < 0.0 ? -p : p;
+}
+
+/* d|phi|/d|i_f| of Eq 13 [Wb/A]. */
+static double flux_slope(const ModelData *m, double i_f) {
+    return m->a * m->b * exp(-m->b * fabs(i_f)) / 100.0;
+}
+
+/* Triangle PWM carrier in [CARRIER_MARGIN, 1 - CARRIER_MARGIN], at its minimum (the
+ * valley) at t = k/f_pwm. The GTO conducts while the carrier is below the duty
+ * command, so each on-pulse is centred on a valley. */
+static double carrier_at(const ModelData *m, double t) {
+    const double u = t * m->f_pwm;
+    const double tri = 1.0 - fabs(2.0 * (u - floor(u)) - 1.0);
+    return CARRIER_MARGIN + (1.0 - 2.0 * CARRIER_MARGIN) * tri;
+}
+
+static double carrier(const ModelData *m) { return carrier_at(m, m->time); }
+
+/* Largest armature current reference in the direction dir. Braking: iqm. Motoring:
+ * iref, but in field weakening no more than the current of maximum torque: with
+ * |e_b| held at e_b_ref = k_eb*v_dc - R*i, the torque 2*Kt*phi*i is proportional to
+ * i*(k_eb*v_dc - R*i), largest at i = k_eb*v_dc/(2R); beyond it more current gives
+ * less torque and the loop would slide down to iref (with Table 1's Rq = 1.128 Ohm
+ * this optimum, 291 A at 750 V, is below iref). The field-weakening boundary
+ * (k_eb*v_dc - 2*Ke*phi_full*|omega_m|)/R blends the two limits, so the cap is iref
+ * at low speed (constant torque) and falls with speed. */
+static double current_cap(const ModelData *m, int dir) {
+    const double r = m->Rq + m->R2;
+    const double e_max = m->k_eb * m->v_dc;
+    double phi_full, i_opt, i_fw;
+    if (dir < 0) return m->iqm;
+    phi_full = flux_magnitude(m, flux_saturation(m, fmin(m->if_max, m->uf / m->Rf)), m->iref);
+    i_opt = e_max / (2.0 * r);
+    i_fw = (e_max - 2.0 * m->Ke * phi_full * fabs(m->omega_m)) / r;
+    return clamp(fmax(i_opt, i_fw), 0.0, m->iref);
+}
+
+/* Steady-state torque magnitude the group can give at this speed and v_dc, in the
+ * direction dir (+1 motoring, -1 braking), with the controllers' own limits:
+ * armature current up to current_cap; field current between if_min and full field
+ * (if_max, or uf/Rf if lower); field weakened so that |e_b| <= e_b_ref(i); current
+ * limited by the chopper voltage: motoring (Rq+R2)*i <= v_dc - |e_b| (duty 1),
+ * braking (Rq+R2)*i <= |e_b| (duty 1, armature short-circuited: the electric brake
+ * fades towards standstill). A few fixed-point passes settle the armature reaction. */
+static double torque_limit(const ModelData *m, int dir) {
+    const double r = m->Rq + m->R2;
+    const double w = fabs(m->omega_m);
+    const double i_lim = current_cap(m, dir);
+    const double if_full = fmin(m->if_max, m->uf / m->Rf);
+    const double sat_full = flux_saturation(m, if_full);
+    const double sat_low = flux_saturation(m, fmin(m->if_min, if_full));
+    const double ke2 = 2.0 * m->Ke;
+    double i = i_lim, phi_ss = 0.0;
+    for (int k = 0; k < 6; k++) {
+        const double phi_full = flux_magnitude(m, sat_full, i);
+        const double phi_low = flux_magnitude(m, sat_low, i);
+        const double e_ref = fmax(0.0, m->k_eb * m->v_dc - dir * r * i);
+        double i_next;
+        phi_ss = phi_full;
+        if (ke2 * phi_full * w > e_ref) phi_ss = fmax(phi_low, e_ref / (ke2 * w));
+        i_next = dir > 0 ? (m->v_dc - ke2 * phi_ss * w) / r : ke2 * phi_ss * w / r;
+        i_next = clamp(i_next, 0.0, i_lim);
+        if (fabs(i_next - i) < 1e-9) break;
+        i = i_next;
+    }
+    return 2.0 * m->Kt * phi_ss * i;
+}
+
+void model_calculate(ModelData *m) {
+    const double r = m->Rq + m->R2, l = m->Lq + m->L2;
+    const int dir = m->in.field_dir < 0 ? -1 : 1; /* +1: motoring circuit and field */
+    const double v_div = fmax(m->v_dc, VDC_DIVISION_MIN);
+    double phi, e_b, t_dem, i_lim, i_dem, i_ref, e_ref, gain, err_w, ifm_u, ifm, i_f_ref;
+    double err_f, vf_u, v_f, err_a, va_u, duty, va_avg, v_a, i_dc, di_a;
+
+    /* Flux (Eq 13) and induced voltage of the two motors. */
+    phi = flux(m, m->i_f, m->i_a);
+    e_b = 2.0 * m->Ke * phi * m->omega_m;
+
+    /* Armature current reference: the group torque 2*Kt*phi*i_a (Eq 15) asked for,
+     * in the direction the field allows; limited by current_cap (iref, or less in field
+ * weakening, when motoring; iqm when braking);
+     * zero while the current is brought down for (or blocked during) a reversal. */
+    i_lim = current_cap(m, dir);
+    t_dem = dir * m->torque_ref > 0.0 ? fabs(m->torque_ref) : 0.0;
+    if (t_dem <= 0.0) i_dem = 0.0;
+    else if (2.0 * m->Kt * fabs(phi) * i_lim <= t_dem) i_dem = i_lim;
+    else i_dem = t_dem / (2.0 * m->Kt * fabs(phi));
+    i_ref = m->in.phase == REVERSAL_RUNNING ? i_dem : 0.0;
+
+    /* Induced-voltage reference from v_dc and the armature current reference
+     * (section 1): the EMF the chopper can still oppose (motoring) or return to the
+     * DC link (braking) while driving i_a_ref, with headroom 1 - k_eb. */
+    e_ref = fmax(0.0, m->k_eb * m->v_dc - dir * r * i_dem);
+
+    /* Field-weakening PI: e_b_ref - |e_b| -> field current reference. The error is
+     * scheduled by the present gain d|e_b|/di_f, which turns it into amperes. */
+    gain = 2.0 * m->Ke * fmax(fabs(m->omega_m), OMEGA_SCHEDULE_MIN) * flux_slope(m, m->i_f);
+    err_w = clamp((e_ref - fabs(e_b)) / gain, -WEAKENING_ERROR_MAX, WEAKENING_ERROR_MAX);
+    ifm_u = m->if_max + m->kp_eb * err_w + m->x_weakening;
+    ifm = clamp(ifm_u, m->if_min, m->if_max);
+    m->der_x_weakening = m->ki_eb * err_w + (m->ki_eb / m->kp_eb) * (ifm - ifm_u);
+    i_f_ref = dir * ifm;
+
+    /* Field current PI and the ideal excitation source +-uf (decision 13). */
+    err_f = i_f_ref - m->i_f;
+    vf_u = m->kp_field * err_f + m->x_field;
+    v_f = clamp(vf_u, -m->uf, m->uf);
+    m->der_x_field = m->ki_field * err_f + (m->ki_field / m->kp_field) * (v_f - vf_u);
+    m->der_i_f = (v_f - m->Rf * m->i_f) / m->Lf;
+
+    /* Armature current PI with feed-forward of e_b: armature voltage command, then the
+     * duty that gives it in the present circuit. */
+    err_a = i_ref - m->i_a;
+    va_u = e_b + m->kp_current * err_a + m->x_current;
+    if (dir > 0) {
+        duty = clamp(va_u / v_div, 0.0, 1.0);
+        va_avg = duty * m->v_dc;
+    } else {
+        duty = clamp(1.0 + va_u / v_div, 0.0, 1.0);
+        va_avg = -(1.0 - duty) * m->v_dc;
+    }
+    if (m->in.phase != REVERSAL_RUNNING) {
+        /* Reversal sequence: the GTO is kept off; the current decays through the
+         * diodes (zeroing) and stays blocked while the field reverses. */
+        duty = 0.0;
+        va_avg = dir > 0 ? 0.0 : -m->v_dc;
+    }
+    m->der_x_current = m->ki_current * err_a + (m->ki_current / m->kp_current) * (va_avg - va_u);
+
+    /* Chopper: averaged (decision 11) or switched. */
+    if (m->pwm) {
+        const int on = m->in.gate;
+        if (dir > 0) {
+            v_a = on ? m->v_dc : 0.0;   /* off: the current freewheels */
+            i_dc = on ? m->i_a : 0.0;
+        } else {
+            v_a = on ? 0.0 : -m->v_dc;  /* on: short circuit; off: into the DC link */
+            i_dc = on ? 0.0 : -m->i_a;
+        }
+    } else {
+        v_a = va_avg;
+        i_dc = dir > 0 ? duty * m->i_a : -(1.0 - duty) * m->i_a;
+    }
+    /* The GTO and the diodes conduct one way: once i_a has fallen to zero it stays
+     * there (blocked) until the applied voltage exceeds the induced voltage again;
+     * both switches are events (indicator 4). */
+    m->v_drive = v_a - e_b - r * m->i_a;
+    di_a = m->in.conducting ? m->v_drive / l : 0.0;
+    m->der_i_a = di_a;
+
+    /* Outputs. */
+    m->phi = phi;
+    m->e_b = e_b;
+    m->torque = 2.0 * m->Kt * phi * m->i_a;
+    m->i_dc = i_dc;
+    m->duty = duty;
+    m->v_a = v_a;
+    m->v_f = v_f;
+    m->i_a_ref = i_ref;
+    m->i_f_ref = i_f_ref;
+    m->e_b_ref = e_ref;
+    m->p_dc = m->v_dc * i_dc;
+    m->p_mech = m->torque * m->omega_m;
+    m->w_armature = 0.5 * l * m->i_a * m->i_a;
+    m->w_field = 0.5 * m->Lf * m->i_f * m->i_f;
+    m->torque_max_motoring = torque_limit(m, 1);
+    m->torque_max_braking = torque_limit(m, -1);
+    m->torque_max = m->in.target_dir < 0 ? m->torque_max_braking : m->torque_max_motoring;
+    m->braking = dir < 0;
+    m->reversal_phase = m->in.phase;
+    m->gate = m->pwm && m->in.gate;
+    m->conducting = m->in.conducting;
+
+    /* Energy audit. */
+    m->der_e_dc = m->p_dc;
+    m->der_e_mech = m->p_mech;
+    m->der_e_loss_armature = r * m->i_a * m->i_a;
+    m->der_e_field = v_f * m->i_f;
+    m->der_e_loss_field = m->Rf * m->i_f * m->i_f;
+}
+
+/* One transition of the field-reversal sequence; returns 1 when something changed. */
+static int reversal_transition(ModelData *m) {
+    ModelInternal *s = &m->in;
+    if (s->target_dir * m->torque_ref < -m->torque_deadband + fmin(EVENT_TOL_TORQUE, 0.5 * m->torque_deadband)) {
+        s->target_dir = -s->target_dir; /* the request changed direction */
+        return 1;
+    }
+    switch (s->phase) {
+    case REVERSAL_RUNNING:
+        if (s->target_dir != s->field_dir) {
+            s->phase = REVERSAL_ZEROING; /* first bring the armature current to zero */
+            return 1;
+        }
+        break;
+    case REVERSAL_ZEROING:
+        if (s->target_dir == s->field_dir) {
+            s->phase = REVERSAL_RUNNING; /* request withdrawn */
+            return 1;
+        }
+        if (m->i_a < m->iv_rf + EVENT_TOL_CURRENT) {
+            s->field_dir = s->target_dir; /* then reverse the excitation */
+            s->phase = REVERSAL_FIELD;
+            return 1;
+        }
+        break;
+    case REVERSAL_FIELD:
+        if (s->target_dir != s->field_dir) {
+            s->field_dir = s->target_dir; /* reversed back before the field got there */
+            return 1;
+        }
+        if (s->field_dir * m->i_f > m->iv_rf - EVENT_TOL_CURRENT) {
+            s->phase = REVERSAL_RUNNING; /* field established: re-establish the current */
+            return 1;
+        }
+        break;
+    }
+    return 0;
+}
+
+/* PWM with regular sampling, as a digital chopper control does it: the duty command
+ * of the current PI is sampled and held at each carrier valley (a time event), and
+ * the held value is compared with the carrier (indicator 3), so each period has one
+ * on-pulse of exactly the held duty, however the command ripples with the current. */
+static void update_gate(ModelData *m) {
+    ModelInternal *s = &m->in;
+    if (!m->pwm) {
+        s->gate = 0;
+        m->next_event_time = INFINITY;
+        return;
+    }
+    if (m->time >= s->t_sample - 1e-12) {
+        s->duty_held = m->duty;
+        s->t_sample = (floor(m->time * m->f_pwm + 1e-9) + 1.0) / m->f_pwm; /* next valley */
+    }
+    if (s->phase != REVERSAL_RUNNING) s->duty_held = 0.0; /* GTO kept off */
+    s->gate = s->duty_held > carrier_at(m, m->time + PWM_LOOKAHEAD);
+    m->next_event_time = s->t_sample;
+}
+
+void model_init(ModelData *m) {
+    ModelInternal *s = &m->in;
+    const double w_current = PI_2 * m->f_current, w_field = PI_2 * m->f_field;
+    /* Gains (decision 14): pole-zero cancellation of the circuits' L/R. */
+    m->kp_current = w_current * (m->Lq + m->L2);
+    m->ki_current = w_current * (m->Rq + m->R2);
+    m->kp_field = w_field * m->Lf;
+    m->ki_field = w_field * m->Rf;
+    m->ki_eb = PI_2 * m->f_weakening;
+
+    /* Field direction from the start field current, or from the request if there is
+     * no field yet; a field below iv_rf is still being established (chopper blocked). */
+    if (m->i_f > m->iv_rf) s->field_dir = 1;
+    else if (m->i_f < -m->iv_rf) s->field_dir = -1;
+    else s->field_dir = m->torque_ref < -m->torque_deadband ? -1 : 1;
+    if (m->torque_ref > m->torque_deadband) s->target_dir = 1;
+    else if (m->torque_ref < -m->torque_deadband) s->target_dir = -1;
+    else s->target_dir = s->field_dir;
+    s->phase = s->field_dir * m->i_f > m->iv_rf ? REVERSAL_RUNNING : REVERSAL_FIELD;
+    for (int k = 0; k < MODE_ITERATIONS && reversal_transition(m); k++) {
+    }
+    s->gate = 0;
+    s->t_sample = m->time; /* sample the duty now */
+    s->conducting = 1;
+    model_calculate(m);
+    update_gate(m);
+    model_calculate(m);
+    s->conducting = m->i_a > 0.0 || m->v_drive > 0.0;
+}
+
+void model_event_indicators(const ModelData *m, double z[]) {
+    const ModelInternal *s = &m->in;
+    /* 0: torque request crossing to the other side of the deadband */
+    z[0] = s->target_dir * m->torque_ref + m->torque_deadband;
+    /* 1: armature current down to the reversal threshold */
+    z[1] = s->phase == REVERSAL_ZEROING ? m->i_a - m->iv_rf : 1.0;
+    /* 2: reversed field current established */
+    z[2] = s->phase == REVERSAL_FIELD ? s->field_dir * m->i_f - m->iv_rf : -1.0;
+    /* 3: PWM carrier crossing the duty command */
+    z[3] = m->pwm ? s->duty_held - carrier(m) : 1.0;
+    /* 4: armature current reaching zero (conducting), or the voltage able to drive
+     * it again (blocked) */
+    z[4] = s->conducting ? m->i_a : m->v_drive;
+}
+
+/* Diode/GTO blocking of the armature current (after model_calculate). Returns true
+ * when i_a was reset: a current that overshot below zero within a solver step is
+ * set back to exactly zero, which is where the diode holds it. */
+static bool update_conduction(ModelData *m) {
+    bool reset = false;
+    if (m->in.conducting && m->i_a <= EVENT_TOL_CURRENT) {
+        if (m->i_a < 0.0) {
+            m->i_a = 0.0;
+            reset = true;
+            model_calculate(m);
+        }
+        if (m->v_drive <= EVENT_TOL_VOLTAGE) {
+            m->in.conducting = 0;
+            if (m->i_a != 0.0) {
+                m->i_a = 0.0;
+                reset = true;
+            }
+        }
+    } else if (!m->in.conducting &&
+               (m->v_drive > 0.0 || (m->z_prev[4] < 0.0 && m->v_drive > -EVENT_TOL_VOLTAGE))) {
+        /* (the tolerance only for a voltage that was below zero at the last step, so a
+         * voltage resting at exactly zero, e.g. at standstill, does not start a current) */
+        m->in.conducting = 1;
+    }
+    return reset;
+}
+
+bool model_event_update(ModelData *m) {
+    bool reset;
+    for (int k = 0; k < MODE_ITERATIONS && reversal_transition(m); k++) {
+    }
+    model_calculate(m); /* duty in the new phase */
+    update_gate(m);
+    model_calculate(m); /* applied voltage with the new gate */
+    reset = update_conduction(m);
+    return reset;
+}
+
+const char *model_validate(const ModelData *m, ValueReference vr, double value, char *msg, size_t n) {
+    (void)value;
+    if (vr == NUMBER_OF_VARIABLES && !(m->if_min < m->if_max)) { /* once all parameters are set */
+        snprintf(msg, n, "if_min = %g A must be below if_max = %g A", m->if_min, m->if_max);
+        return msg;
+    }
+    return NULL;
+}
