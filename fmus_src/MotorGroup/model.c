@@ -211,6 +211,14 @@ void model_calculate(ModelData *m) {
      * both switches are events (indicator 4). */
     m->v_drive = v_a - e_b - r * m->i_a;
     di_a = m->in.conducting ? m->v_drive / l : 0.0;
+    if (m->in.phase == REVERSAL_FIELD) {
+        /* While the field reverses the armature is cut off from the chopper and the
+         * diodes (section 2.2: "first the motor armature current is made to go to
+         * zero, then the excitation current is inverted"): the induced voltage, which
+         * still has the old sign, drives no current in the new circuit; the residual
+         * current below iv_rf decays with the armature time constant. */
+        di_a = -r * m->i_a / l;
+    }
     m->der_i_a = di_a;
 
     /* Outputs. */
