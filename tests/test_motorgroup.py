@@ -454,3 +454,27 @@ def test_if_min_not_below_if_max_fails_initialization(loaded, capsys):
         s.exitInitializationMode()
     assert "if_min = 25 A must be below if_max = 23 A" in capsys.readouterr().out
     s.freeInstance()
+
+
+def test_reversal_withdrawn_midway_never_gives_torque_against_the_request(path):
+    """A braking request withdrawn while the field is reversing (the traction loop
+    hunting around zero torque): the induced voltage still has the old sign while the
+    circuit already has the new one, and must not drive armature current through the
+    diodes. Any torque against the request stays below what the residual current
+    iv_rf can give at full field: 2*Kt*phi(uf/Rf, iv_rf)*iv_rf."""
+    # (before the fix the old-sign induced voltage drove about 280 A through the
+    # freewheel diode in phase 2: 600 N.m against the request)
+    w = 150.0
+    rows = [(0.0, V_DC, w, 1000.0), (1.0, V_DC, w, 1000.0), (1.0, V_DC, w, -1000.0),
+            (1.6, V_DC, w, -1000.0), (1.6, V_DC, w, 1000.0), (5.0, V_DC, w, 1000.0)]
+    r = sim(path, 5.0, rows, start=ESTABLISHED,
+            outputs=("torque", "torque_ref", "i_a", "i_f", "reversal_phase", "torque_max"))
+    # while the current runs down (phase 1) the old torque decays; once the field
+    # reverses (phase 2) and after (phase 0) nothing may push against the request
+    against = (np.sign(r["torque"]) != np.sign(r["torque_ref"])) & (r["reversal_phase"] != 1)
+    bound = 2 * KT * flux(IF_FULL, IV_RF) * IV_RF
+    assert np.max(np.abs(r["torque"][against]), initial=0.0) <= bound + 1e-9
+    assert set(np.unique(r["reversal_phase"])) >= {1, 2}   # the reversal did start
+    # and motoring came back, at what field weakening allows at 150 rad/s (literal Rq)
+    assert last(r, "torque") == pytest.approx(min(1000.0, last(r, "torque_max")), rel=1e-3)
+    assert np.all(r["i_a"] >= 0.0)

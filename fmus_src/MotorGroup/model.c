@@ -216,8 +216,9 @@ void model_calculate(ModelData *m) {
          * diodes (section 2.2: "first the motor armature current is made to go to
          * zero, then the excitation current is inverted"): the induced voltage, which
          * still has the old sign, drives no current in the new circuit; the residual
-         * current below iv_rf decays with the armature time constant. */
-        di_a = -r * m->i_a / l;
+         * current below iv_rf runs down through the diodes if their voltage drives it
+         * down, else decays with the armature time constant. */
+        di_a = (m->in.conducting && m->i_a > 0.0) ? fmin(m->v_drive, -r * m->i_a) / l : 0.0;
     }
     m->der_i_a = di_a;
 
