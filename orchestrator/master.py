@@ -88,6 +88,20 @@ class _FmuLogs:
             _LEVELS.get(status, logging.INFO), "[%s] %s", cat or _STATUS.get(status, status), text)
 
 
+_PROCESS_LOGS: "_FmuLogs | None" = None
+
+
+def fmu_logs() -> _FmuLogs:
+    """The process-wide FMU logger. fmpy's C logger proxy keeps ONE global pointer to
+    the Python callback it forwards to, so the callback must live as long as the
+    process: a per-run callback, freed after the run, crashed any later FMU that
+    logged through fmpy's proxy."""
+    global _PROCESS_LOGS
+    if _PROCESS_LOGS is None:
+        _PROCESS_LOGS = _FmuLogs()
+    return _PROCESS_LOGS
+
+
 # ---------------------------------------------------------------------------------
 # layout of the exchange buffers
 
@@ -638,7 +652,9 @@ class Master:
 
     # -- instantiate / initialize ------------------------------------------------
     def _instantiate(self) -> None:
-        logs = _FmuLogs()
+        logs = fmu_logs()
+        for name in self.system.components:
+            logs.last_error.pop(name, None)
         self._logs = logs
         unzip_by_path: dict[str, str] = {}
         for name, comp in self.system.components.items():

@@ -222,3 +222,29 @@ def test_algebraic_loops_are_found_per_variable():
     loops = algebraic_loops(comps, conns)
     assert len(loops) == 1
     assert set(loops[0]) == {"ctrl.torque_max", "ctrl.torque_ref", "motor.torque_ref", "motor.torque_max"}
+
+
+def test_fmu_logging_after_a_run_does_not_crash_the_process():
+    """fmpy's C logger proxy keeps one process-wide pointer to the Python callback:
+    an FMU logging through fmpy after a run (here: a rejected parameter relation)
+    must reach a live callback, not a freed one (that was a segfault)."""
+    import subprocess
+    import sys
+    import textwrap
+    from pathlib import Path
+
+    code = textwrap.dedent('''
+        import gc, fmpy, orchestrator
+        from fmpy.fmi1 import FMICallException
+        from orchestrator.fmus import fmu_path
+        r = orchestrator.run("paper2", stop_time_s=0.05)
+        del r; gc.collect()
+        try:
+            fmpy.simulate_fmu(str(fmu_path("SlipController")), stop_time=0.1, start_values={"alpha": 0.7})
+        except FMICallException as e:
+            print("raised", e)
+    ''')
+    repo = Path(__file__).resolve().parents[1]
+    r = subprocess.run([sys.executable, "-c", code], cwd=repo, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, f"process died ({r.returncode}): {r.stderr[-1500:]}"
+    assert "raised fmi2ExitInitializationMode failed" in r.stdout
