@@ -72,11 +72,13 @@ class _FmuLogs:
         cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
         cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.free)
         self.callbacks = cb
-        try:  # formats the variadic message in C (fmpy's proxy)
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(byref(cb))
-        except Exception as e:  # pragma: no cover - platform without the proxy library
-            log.debug("fmpy logger proxy unavailable: %s", e)
+        self._proxy = _logger_proxy()
+        if self._proxy is not None:  # formats the variadic message in C (fmpy's proxy)
+            self._proxy(byref(cb))
+
+    def activate(self) -> None:
+        """Point fmpy's process-wide proxy target at this logger (for a run)."""
+        _point_proxy_at(self._logger_fn)
 
     def _log(self, env, instance_name, status, category, message):
         name = instance_name.decode("utf-8", "replace") if instance_name else "?"
@@ -89,6 +91,38 @@ class _FmuLogs:
 
 
 _PROCESS_LOGS: "_FmuLogs | None" = None
+
+
+def _logger_proxy():
+    try:
+        from fmpy.logging import addLoggerProxy
+        return addLoggerProxy
+    except Exception as e:  # pragma: no cover - platform without the proxy library
+        log.debug("fmpy logger proxy unavailable: %s", e)
+        return None
+
+
+def _point_proxy_at(logger_fn) -> None:
+    """fmpy's C proxy formats an FMU's variadic log message and forwards it to ONE
+    process-wide target, the logger of the callbacks registered last. Registering a
+    throw-away struct whose logger is ``logger_fn`` (which must stay alive) makes it
+    the target without wrapping a proxy twice."""
+    proxy = _logger_proxy()
+    if proxy is not None:
+        tmp = fmi2.fmi2CallbackFunctions()
+        tmp.logger = logger_fn
+        proxy(byref(tmp))
+
+
+#: fmpy's own console logger, kept alive for the life of the process.
+_PRINT_LOGGER = fmi2.fmi2CallbackLoggerTYPE(fmpy.fmi1.printLogMessage)
+
+
+def restore_default_fmu_logger() -> None:
+    """Give FMUs that log through fmpy's default callbacks fmpy's console printing
+    back (after a run, or after anything that registered a temporary logger, such as
+    ``fmpy.simulate_fmu(logger=...)``, whose callback is freed when it returns)."""
+    _point_proxy_at(_PRINT_LOGGER)
 
 
 def fmu_logs() -> _FmuLogs:
@@ -653,6 +687,7 @@ class Master:
     # -- instantiate / initialize ------------------------------------------------
     def _instantiate(self) -> None:
         logs = fmu_logs()
+        logs.activate()
         for name in self.system.components:
             logs.last_error.pop(name, None)
         self._logs = logs
@@ -825,6 +860,7 @@ class Master:
             log.error("run stopped: %s", error)
         finally:
             self.cleanup()
+            restore_default_fmu_logger()
         columns = {}
         units, descriptions = {}, {}
         for kind, _, idx, arr in self._rec_groups:

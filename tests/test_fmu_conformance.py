@@ -62,10 +62,16 @@ def test_archive_layout(model_identifier, fmu_path):
     assert "<ModelExchange" in md and "<CoSimulation" in md
 
 
+def _generic_table_variable(md, v) -> bool:
+    """SignalSource's table values, axis breakpoints and channel outputs: a generic
+    table has no unit of its own (it takes the unit of the input it feeds)."""
+    return md.modelName == "SignalSource" and (v.name[:1] == "y" or v.name.startswith("ch"))
+
+
 def test_every_variable_has_unit_and_description(loaded):
     for v in loaded.md.modelVariables:
         assert v.description, f"{v.name} has no description"
-        if v.type == "Real":
+        if v.type == "Real" and not _generic_table_variable(loaded.md, v):
             assert v.unit, f"{v.name} has no unit"
 
 
@@ -387,6 +393,9 @@ def test_state_outputs_declare_no_feedthrough(loaded):
     """Outputs that are continuous states depend on nothing but themselves, so a master
     can order Gauss-Seidel steps without seeing algebraic loops through them."""
     md = loaded.md
+    if md.modelName == "SignalSource":
+        assert not md.derivatives
+        pytest.skip("SignalSource has no continuous states")
     states = {d.variable.derivative.name for d in md.derivatives}
     outputs = {o.variable.name: o for o in md.outputs}
     state_outputs = states & set(outputs)
@@ -394,7 +403,8 @@ def test_state_outputs_declare_no_feedthrough(loaded):
     for name in state_outputs:
         deps = [d.name for d in outputs[name].dependencies]
         assert deps == [name], f"{name} declares dependencies {deps}"
-    inputs = {v.name for v in md.modelVariables if v.causality == "input"}
+    # declared dependencies name knowns only: inputs and continuous states (FMI 2.0 3.2.6)
+    knowns = {v.name for v in md.modelVariables if v.causality == "input"} | states
     for o in md.outputs:
-        if o.dependencies:  # declared: never an input for state-only outputs
-            assert not inputs & {d.name for d in o.dependencies}, o.variable.name
+        if o.dependencies is not None:
+            assert {d.name for d in o.dependencies} <= knowns, o.variable.name

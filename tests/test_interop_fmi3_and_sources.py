@@ -40,6 +40,11 @@ def test_fmi3_archive_validates(model_identifier):
     assert "sources/buildDescription.xml" in names and "sources/fmi3.c" in names
 
 
+def _start_value(text):
+    return {"true": 1.0, "false": 0.0}.get(str(text).lower()) if str(text).lower() in ("true", "false") \
+        else float(text)
+
+
 def test_fmi3_has_the_fmi2_interface(model_identifier):
     """Same variables, units, causalities and start values in both archives."""
     md2 = read_model_description(str(fmu_path(model_identifier)))
@@ -53,8 +58,7 @@ def test_fmi3_has_the_fmi2_interface(model_identifier):
         assert (a.causality, a.variability, a.unit, a.valueReference) == \
             (b.causality, b.variability, b.unit, b.valueReference), name
         if a.start is not None:
-            assert float(a.start in ("true", "false") and (a.start == "true") or a.start) == \
-                float(b.start in ("true", "false") and (b.start == "true") or b.start), name
+            assert _start_value(a.start) == _start_value(b.start), name
     assert md3.guid == md2.guid
 
 
