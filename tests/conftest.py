@@ -17,3 +17,14 @@ def model_identifier(request) -> str:
 def fmu_path():
     """Function giving the path of a built-in FMU by model identifier."""
     return _fmu_path
+
+
+@pytest.fixture(autouse=True)
+def _fmpy_logger_target_alive():
+    """fmpy forwards every FMU log message to one process-wide Python callback, the one
+    registered last; ``fmpy.simulate_fmu(logger=...)`` registers one that is freed when
+    it returns. Point it back at fmpy's console printer after each test, so a later
+    FMU never logs into freed memory and capsys sees the FMUs' messages."""
+    yield
+    from orchestrator.master import restore_default_fmu_logger
+    restore_default_fmu_logger()
