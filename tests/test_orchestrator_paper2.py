@@ -272,16 +272,15 @@ def test_cli_list(capsys):
         assert name in text
 
 
-def test_fmi3_versions_of_the_fmus_give_the_same_run(paper2, tmp_path):
-    """The master drives FMI 3.0 Co-Simulation FMUs too: the FMI 3.0 builds of the same
-    models (fmu_dir()/fmi3/) swapped in give the same results."""
-    from orchestrator import fmu_dir
-    fmi3 = fmu_dir() / "fmi3"
-    if not (fmi3 / "VehicleDynamics.fmu").is_file() or not (fmi3 / "SlipController.fmu").is_file():
-        pytest.skip(f"no FMI 3.0 builds in {fmi3}")
+@pytest.mark.parametrize("fmi3_components", [("vehicle", "controller"), ("vehicle",), ("controller",)])
+def test_fmi3_versions_of_the_fmus_give_the_same_run(paper2, tmp_path, fmi3_components):
+    """The master drives FMI 3.0 Co-Simulation FMUs too, alone or mixed with FMI 2.0
+    ones: the FMI 3.0 builds of the same models swapped in give the same results."""
+    from orchestrator.fmus import fmu_path
+    models = {"vehicle": "VehicleDynamics", "controller": "SlipController"}
     doc = scenario_doc()
-    doc["components"]["vehicle"]["fmu"] = str(fmi3 / "VehicleDynamics.fmu")
-    doc["components"]["controller"]["fmu"] = str(fmi3 / "SlipController.fmu")
+    for name in fmi3_components:
+        doc["components"][name]["fmu"] = str(fmu_path(models[name], fmi_version=3))
     p = tmp_path / "fmi3.json"
     p.write_text(json.dumps(doc))
     r = orchestrator.run(p)
