@@ -5,7 +5,8 @@ from .api import run, validate
 from .results import Result
 from .scenario import ScenarioError
 from .master import SimulationError
+from .ssp import export_ssp, load_ssp
 
 __all__ = ["MODEL_IDENTIFIERS", "copy_fmus", "fmu_dir", "fmu_path", "fmu_paths",
-           "run", "validate", "Result", "ScenarioError", "SimulationError"]
+           "run", "validate", "Result", "ScenarioError", "SimulationError", "export_ssp", "load_ssp"]
 __version__ = "0.1.0"

@@ -5,8 +5,10 @@
     python -m orchestrator validate SCENARIO
     python -m orchestrator list
     python -m orchestrator fmus [--copy DIR] [MODEL ...]
+    python -m orchestrator export-ssp SCENARIO OUT.ssp [--set ...] [--algorithm ...] [--step S] [--stop T]
 
-SCENARIO is a built-in scenario name (see ``list``) or a path to a scenario JSON.
+SCENARIO is a built-in scenario name (see ``list``), a path to a scenario JSON, or a
+System Structure Package (.ssp, e.g. one written by ``export-ssp``).
 Exit codes: 0 success, 1 the run stopped early (results marked INCOMPLETE),
 2 a bad scenario or command line (nothing written).
 """
@@ -101,8 +103,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_export_ssp(args: argparse.Namespace) -> int:
+    from .ssp import export_ssp
+
+    out = export_ssp(args.scenario, args.out_ssp, overrides=args.set, algorithm=args.algorithm,
+                     step_s=args.step, stop_time_s=args.stop)
+    print(out)
+    return EXIT_OK
+
+
 def _add_scenario_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", help="built-in scenario name (paper1, realistic1, paper2) or path to a scenario JSON")
+    p.add_argument("scenario", help="built-in scenario name (paper1, realistic1, paper2), or path to a "
+                                    "scenario JSON or an .ssp")
     p.add_argument("--set", action="append", default=[], metavar="COMPONENT.NAME=VALUE",
                    help="override a parameter or start value (repeatable); VALUE is parsed as JSON")
     p.add_argument("--algorithm", choices=["jacobi", "gauss-seidel"], help="master algorithm")
@@ -130,6 +142,12 @@ def build_parser() -> argparse.ArgumentParser:
     ls = sub.add_parser("list", help="list the built-in scenarios and FMUs with their variables")
     ls.add_argument("--brief", action="store_true", help="FMU names only")
     ls.set_defaults(func=_cmd_list)
+
+    e = sub.add_parser("export-ssp", help="write the scenario's system as a System Structure Package (.ssp)")
+    _add_scenario_options(e)
+    e.add_argument("out_ssp", metavar="OUT.ssp", help="the .ssp file to write")
+    e.add_argument("--stop", type=float, metavar="T", help="stop time [s] of the exported experiment")
+    e.set_defaults(func=_cmd_export_ssp)
 
     f = sub.add_parser("fmus", help="print the paths of the built-in FMUs, or copy them")
     f.add_argument("--copy", metavar="DIR", help="copy the .fmu files into DIR")

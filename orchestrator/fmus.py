@@ -13,6 +13,11 @@ from pathlib import Path
 
 #: Model identifiers of the FMUs this package builds (DESIGN.md section 3).
 MODEL_IDENTIFIERS = ("PowerSupply", "MotorGroup", "VehicleDynamics", "SlipController")
+#: Utility FMUs built alongside them (not part of the interface contract):
+#: ``SignalSource`` carries a scenario's signal tables into an SSP (orchestrator.ssp).
+UTILITY_IDENTIFIERS = ("SignalSource",)
+#: Every FMU this package builds.
+ALL_IDENTIFIERS = MODEL_IDENTIFIERS + UTILITY_IDENTIFIERS
 
 
 class FMUNotFoundError(FileNotFoundError):
@@ -42,12 +47,12 @@ FMI_VERSIONS = (2, 3)
 
 
 def fmu_path(model_identifier: str, fmi_version: int = 2) -> Path:
-    """Path of the built-in FMU with this model identifier (e.g. ``"MotorGroup"``),
-    as an FMI 2.0 (default) or FMI 3.0 archive."""
-    if model_identifier not in MODEL_IDENTIFIERS:
+    """Path of the built-in FMU with this model identifier (e.g. ``"MotorGroup"``,
+    or the utility ``"SignalSource"``), as an FMI 2.0 (default) or FMI 3.0 archive."""
+    if model_identifier not in ALL_IDENTIFIERS:
         raise KeyError(
             f"unknown built-in FMU {model_identifier!r}; built-in FMUs are "
-            + ", ".join(MODEL_IDENTIFIERS)
+            + ", ".join(ALL_IDENTIFIERS)
         )
     if fmi_version not in FMI_VERSIONS:
         raise ValueError(f"fmi_version must be 2 or 3, not {fmi_version!r}")
@@ -63,13 +68,14 @@ def fmu_path(model_identifier: str, fmi_version: int = 2) -> Path:
 
 
 def fmu_paths(fmi_version: int = 2) -> dict[str, Path]:
-    """Paths of all built-in FMUs, by model identifier."""
+    """Paths of the four contract FMUs, by model identifier."""
     return {m: fmu_path(m, fmi_version) for m in MODEL_IDENTIFIERS}
 
 
 def copy_fmus(dest: str | os.PathLike, models: list[str] | None = None,
               fmi_version: int = 2) -> list[Path]:
-    """Copy built-in FMUs into ``dest`` (created if needed); returns the new paths."""
+    """Copy built-in FMUs into ``dest`` (created if needed); returns the new paths.
+    Default: the four contract FMUs; name ``"SignalSource"`` to copy it too."""
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     out = []

@@ -116,7 +116,8 @@ def builtin_scenarios() -> dict[str, Path]:
 
 
 def resolve_scenario_path(scenario: str | Path) -> Path:
-    """A built-in scenario name (``paper1``) or a path to a JSON file."""
+    """A built-in scenario name (``paper1``), or a path to a scenario JSON or to a
+    System Structure Package (``.ssp``, see :mod:`orchestrator.ssp`)."""
     builtin = builtin_scenarios()
     if isinstance(scenario, str) and scenario in builtin:
         return builtin[scenario]
@@ -213,7 +214,7 @@ def parse_override(text: str) -> tuple[str, str, Any]:
 
 
 def _resolve_fmu(spec: str, scenario_path: Path, json_path: str) -> tuple[Path, bool]:
-    if spec in fmus.MODEL_IDENTIFIERS:
+    if spec in fmus.ALL_IDENTIFIERS:
         try:
             return fmus.fmu_path(spec), True
         except FileNotFoundError as e:
@@ -225,7 +226,7 @@ def _resolve_fmu(spec: str, scenario_path: Path, json_path: str) -> tuple[Path, 
         raise ScenarioError(
             scenario_path, json_path,
             f"FMU file {spec!r} not found (looked at {path}); built-in FMUs are "
-            + ", ".join(fmus.MODEL_IDENTIFIERS),
+            + ", ".join(fmus.ALL_IDENTIFIERS),
         )
     return path.resolve(), False
 
@@ -344,7 +345,8 @@ def apply_options(doc: dict, overrides: list[str] | dict | None = None,
 def load_scenario(scenario: str | Path | dict, overrides=None, algorithm: str | None = None,
                   step_s: float | None = None, stop_time_s: float | None = None,
                   base_dir: str | Path | None = None) -> Scenario:
-    """Load and structurally check a scenario (built-in name, path, or dict).
+    """Load and structurally check a scenario (built-in name, path of a JSON or an
+    ``.ssp``, or dict).
 
     A dict is taken as a scenario document whose relative FMU paths are relative to
     ``base_dir`` (default: the current directory).
@@ -354,7 +356,11 @@ def load_scenario(scenario: str | Path | dict, overrides=None, algorithm: str | 
         doc = scenario
     else:
         path = resolve_scenario_path(scenario)
-        doc = read_json(path)
+        if path.suffix.lower() == ".ssp":  # a System Structure Package (orchestrator.ssp)
+            from .ssp import load_ssp
+            doc = load_ssp(path)
+        else:
+            doc = read_json(path)
     if not isinstance(doc, dict):
         raise ScenarioError(path, "$", "a scenario must be a JSON object")
     # Overrides are kept out of the schema check (the '_overrides' key is internal).

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import pytest
 
-from orchestrator.fmus import MODEL_IDENTIFIERS, fmu_path as _fmu_path
+from orchestrator.fmus import MODEL_IDENTIFIERS, UTILITY_IDENTIFIERS, fmu_path as _fmu_path
 
 
-@pytest.fixture(params=MODEL_IDENTIFIERS)
+@pytest.fixture(params=MODEL_IDENTIFIERS + UTILITY_IDENTIFIERS)
 def model_identifier(request) -> str:
-    """Each built-in model identifier in turn."""
+    """Each built-in model identifier in turn (the four contract FMUs and the utility
+    SignalSource)."""
     return request.param
 
 

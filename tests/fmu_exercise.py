@@ -2,7 +2,7 @@
 shared by the conformance tests. Chosen so every model moves through its dynamics
 within a short stop time: pre-charge in PowerSupply, current and field loops in
 MotorGroup, slip and resistance in VehicleDynamics, the traction loop in
-SlipController."""
+SlipController, linear and step tables (time events) in SignalSource."""
 from __future__ import annotations
 
 import ctypes
@@ -50,6 +50,22 @@ EXERCISES = {
         start_values={"x_vw1": -0.5},
         inputs={"v_ref": 6.0, "v": 5.0, "omega_w": 5.0 / 0.34, "torque_max": 3000.0, "rail_condition": 0},
         outputs=("torque_ref", "a_ref", "a_meas", "lambda_opt", "slip_error"),
+    ),
+    # channel 1 a linear time table, channel 2 a step time table with breakpoints off
+    # the communication grid (time events inside a step), channel 3 a step table over
+    # the position input x (constant here, so y3 stays 20)
+    "SignalSource": Exercise(
+        stop_time=1.0, step=1e-3,
+        start_values={
+            "ch1_n": 4, "ch1_x1": 0.0, "ch1_x2": 0.3, "ch1_x3": 0.8, "ch1_x4": 1.5,
+            "ch1_y1": 0.0, "ch1_y2": 2.0, "ch1_y3": -1.0, "ch1_y4": 4.0,
+            "ch2_n": 3, "ch2_interpolation": 1, "ch2_x1": 0.0, "ch2_x2": 0.2505, "ch2_x3": 0.7505,
+            "ch2_y1": 1.0, "ch2_y2": 3.0, "ch2_y3": 2.0,
+            "ch3_n": 3, "ch3_axis": 1, "ch3_interpolation": 1, "ch3_x1": 0.0, "ch3_x2": 2.0, "ch3_x3": 5.0,
+            "ch3_y1": 10.0, "ch3_y2": 20.0, "ch3_y3": 30.0,
+        },
+        inputs={"x": 3.0},
+        outputs=("y1", "y2"),
     ),
 }
 

@@ -1,5 +1,9 @@
 """Issue 4 item 6: the FMUs of paper scenario 2 combined into ONE FMU with
-fmu_manipulation_toolbox's ``fmucontainer`` (PyPI), run in fmpy.
+fmu_manipulation_toolbox's ``fmucontainer`` (PyPI), run in fmpy; and, in the second
+half of this file (``test_paper1_container_*``), ALL FOUR contract FMUs (PowerSupply,
+MotorGroup twice, VehicleDynamics, SlipController: paper scenario 1) in one container,
+run in fmpy over the first 20 s and compared with the orchestrator's run of paper1.json
+(see the comment block there for its own limitations).
 
 The container embeds VehicleDynamics and SlipController with the scenario's
 connections (controller.torque_ref -> vehicle.torque_1 and vehicle.torque_2,
@@ -44,18 +48,22 @@ import math
 import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import fmpy
 import numpy as np
 import pytest
+from fmpy.model_description import ValidationError
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
 
 import orchestrator
+from orchestrator.api import prepare
 from orchestrator.fmus import fmu_path
+from orchestrator.scenario import builtin_scenarios
 
 CONTAINER_STEP = 1e-3
 MASTER_STEP = 1e-2
@@ -137,9 +145,13 @@ def fmucontainer_command() -> list[str]:
     return [found]
 
 
-def build_container(folder: Path, name: str, sequential: bool) -> tuple[Path, str]:
+def build_container(folder: Path, name: str, sequential: bool, description: dict | None = None) -> tuple[Path, str]:
+    """Build ``name`` with the fmucontainer CLI from ``description`` (by default the
+    paper-2 one of container_description) in ``folder``, which holds the FMUs."""
     desc = folder / f"{Path(name).stem}.json"
-    desc.write_text(json.dumps(container_description(name, sequential), indent=2))
+    if description is None:
+        description = container_description(name, sequential)
+    desc.write_text(json.dumps(description, indent=2))
     proc = subprocess.run(fmucontainer_command() + ["-container", desc.name, "-fmu-directory", str(folder)],
                           capture_output=True, text=True, cwd=folder)
     log = proc.stdout + proc.stderr
@@ -315,3 +327,330 @@ def test_sequential_container_agrees_with_the_orchestrator(container_runs):
         ref = d[col].to_numpy()[on_grid]
         diff = np.max(np.abs(r[name][idx] - ref)) / np.max(np.abs(ref))
         assert diff <= TOL_SAME_SCHEDULE, f"{name}: {diff:.3g}"
+
+
+# ==== all four contract FMUs: paper scenario 1 in ONE container ================================
+#
+# The container is generated from orchestrator/scenarios/paper1.json: one embedded FMU per
+# component (MotorGroup twice), a link per connection, a container input per signal (named
+# after the target variable: v_ref, u_line, rail_condition, gradient, curve_radius; the
+# rail signal feeds both vehicle and controller), and the components' parameters and start
+# values (motor i_f = 22.78157 A, x_field = 267 V; controller kp_a, ki_a, tau_meas) in the
+# ``start`` block. The exposed outputs are named as the orchestrator's columns.
+#
+# Two instances of one FMU: fmucontainer's supported way is the JSON ``path`` block, which
+# maps an instance name to its FMU file ({"MotorGroup_motor_1.fmu": "MotorGroup.fmu", ...});
+# each instance is extracted into its own resources/NN/ folder. Instance names must be
+# chosen with care (test_paper1_container_instance_names): the tool's default name for a
+# second instance, "MotorGroup-1.fmu", gives local variables such as "motorgroup-1.i_dc",
+# which fmpy's validate_fmu rejects for the "structured" naming convention the container
+# declares; and an instance named after its component ("supply.fmu") gives a local
+# "supply.v_dc" (the linked value) next to the exposed output "supply.v_dc" without any
+# message from fmucontainer, which fmpy then refuses to load ('The variable name
+# "supply.v_dc" (line 2) is not unique.'). So the instances are named <FMU>_<component>.fmu.
+#
+# fmucontainer warns "Loop of links through the embedded FMU '...': it is initialized
+# without the values its inputs get from the loop." for PowerSupply, both MotorGroups and
+# SlipController (the orchestrator instead sweeps the connections in initialization mode
+# until they settle); for paper 1 this changes nothing measurable (the start values are
+# consistent: charged capacitor, zero current and torque). Its DefaultExperiment stopTime
+# is 3 s ("stop_time=3.0 (deduced from 'PowerSupply_supply.fmu')"): the stop time must be given.
+# As for paper 2, the exposed outputs carry no units and show the FMUs' start values
+# (motor_1.i_f start="0") rather than the ones the container applies (22.78157 A), and
+# ModelStructure/InitialUnknowns lists the exact-initial outputs (validate_fmu's only finding).
+#
+# Window: the first P1_STOP = 20 s, phase 1 of the speed profile (0 -> 3.5 m/s in 10 s,
+# +0.35 m/s2) and the start of phase 2 (3.5 -> 8.3 m/s from 10 s to 50 s, +0.12 m/s2).
+# paper1's gradient and curve tables are over TIME (time_s), 0 until 145 s; they are fed
+# as container inputs all the same, from the tables, over the window.
+#
+# Master step: fmpy steps the container by its internal step, 1 ms, so that every input
+# is set at every internal step, as the orchestrator does; driven at 10 ms the container
+# holds v_ref for ten internal steps (it cannot interpolate inputs), which is a different
+# (sample-and-hold) input, compared separately with a looser tolerance.
+
+PAPER1 = json.loads(builtin_scenarios()["paper1"].read_text())
+P1_STOP = 20.0
+P1_STEP = CONTAINER_STEP
+#: container outputs (orchestrator column names); the last two are Integer and Boolean
+P1_OUTPUTS = ["vehicle.v", "vehicle.x", "supply.v_dc", "motor_1.i_a", "motor_1.i_f", "motor_2.i_a", "motor_2.i_f",
+              "controller.torque_ref", "motor_1.reversal_phase", "supply.contactor_closed"]
+#: container at 1 ms vs the orchestrator at 1 ms, same schedule: relative to max |signal|
+#: (measured: below 1e-14, round-off)
+TOL_P1_SAME_SCHEDULE = 1e-9
+#: container driven at 10 ms (v_ref held for 10 internal steps) vs the orchestrator at 1 ms,
+#: relative to max |signal| (measured: v 4.2e-4, v_dc 1.3e-4, i_a 9.5e-3, i_f 0)
+TOL_P1_HELD_INPUT = {"vehicle.v": 1e-3, "supply.v_dc": 1e-3, "motor_1.i_a": 2e-2, "motor_1.i_f": 1e-9}
+#: uf/Rf (Table 1): full field, the excitation source saturated at uf
+IF_FULL = 267.0 / 11.72
+
+
+def p1_instance(component: str) -> str:
+    return f"{PAPER1['components'][component]['fmu']}_{component}.fmu"
+
+
+def p1_split(ref: str) -> tuple[str, str]:
+    comp, var = ref.strip().split(".", 1)
+    return comp, var
+
+
+def p1_start_text(value) -> str:
+    return ("true" if value else "false") if isinstance(value, bool) else repr(value)
+
+
+def p1_input_name(sig: dict) -> str:
+    return p1_split(sig["to"][0])[1]
+
+
+def p1_description(name: str, sequential: bool, order: list[str]) -> dict:
+    """The fmucontainer JSON of paper1.json; embedded FMUs in ``order`` (the sequential
+    schedule steps them in this order)."""
+    comps = PAPER1["components"]
+    assert sorted(order) == sorted(comps)
+    links = []
+    for conn in PAPER1["connections"]:
+        src, dst = (p1_split(x) for x in conn.split("->"))
+        links.append([p1_instance(src[0]), src[1], p1_instance(dst[0]), dst[1]])
+    inputs = []
+    for sig in PAPER1["signals"].values():
+        for target in sig["to"]:
+            comp, var = p1_split(target)
+            inputs.append([p1_input_name(sig), p1_instance(comp), var])
+    start = []
+    for comp, c in comps.items():
+        for block in ("parameters", "start_values"):
+            for var, value in c.get(block, {}).items():
+                start.append([p1_instance(comp), var, p1_start_text(value)])
+    return {
+        "name": name,
+        "step_size": P1_STEP,
+        "sequential": sequential,
+        "auto_link": False, "auto_input": False, "auto_output": False,
+        "fmu": [p1_instance(c) for c in order],
+        "path": {p1_instance(c): f"{comps[c]['fmu']}.fmu" for c in order},
+        "input": inputs,
+        "output": [[p1_instance(p1_split(ref)[0]), p1_split(ref)[1], ref] for ref in P1_OUTPUTS],
+        "link": links,
+        "start": start,
+    }
+
+
+def p1_signal_value(sig: dict, t: float, before: bool = False):
+    """The value the orchestrator gives signal ``sig`` at time t (``before``: just before t)."""
+    if sig["type"] == "constant":
+        return sig["value"]
+    assert sig["type"] == "time_table", (
+        f"{sig['type']}: a track table (over vehicle.x) would need the value for the positions the window reaches")
+    ts, vs = np.asarray(sig["time_s"], float), np.asarray(sig["values"], float)
+    if sig.get("interpolation", "linear") == "linear":
+        return float(np.interp(t, ts, vs))
+    i = np.searchsorted(ts, t, side="left" if before else "right") - 1
+    return float(vs[max(i, 0)])
+
+
+def p1_inputs(container: Path, stop: float) -> np.ndarray:
+    """paper1's signals over [0, stop] as fmpy input rows: a row at 0, at stop and at each
+    breakpoint in between (two rows, before and after, where a step table changes; the
+    linear speed profile is exact between rows)."""
+    md = fmpy.read_model_description(str(container))
+    types = {v.name: v.type for v in md.modelVariables if v.causality == "input"}
+    sigs = {p1_input_name(s): s for s in PAPER1["signals"].values()}
+    assert sorted(types) == sorted(sigs)
+    dtype = [("time", np.float64)] + [(n, {"Real": np.float64, "Integer": np.int32, "Boolean": np.bool_}[types[n]])
+                                      for n in sigs]
+    times = {0.0, stop}
+    for s in sigs.values():
+        times.update(t for t in s.get("time_s", []) if 0.0 < t < stop)
+    rows = []
+    for t in sorted(times):
+        before = tuple(p1_signal_value(s, t, before=True) for s in sigs.values())
+        after = tuple(p1_signal_value(s, t) for s in sigs.values())
+        if 0.0 < t and before != after:
+            rows.append((t,) + before)
+        rows.append((t,) + after)
+    return np.array(rows, dtype=dtype)
+
+
+@pytest.fixture(scope="module")
+def paper1(tmp_path_factory) -> dict:
+    """The paper-1 containers (Jacobi and Gauss-Seidel), their fmpy runs and the
+    orchestrator's runs of paper1.json over the window."""
+    folder = tmp_path_factory.mktemp("container_paper1")
+    for m in sorted({c["fmu"] for c in PAPER1["components"].values()}):
+        shutil.copy(fmu_path(m), folder / f"{m}.fmu")
+    order = prepare("paper1", algorithm="gauss-seidel", step_s=P1_STEP, stop_time_s=P1_STOP).order
+    out = {"folder": folder, "order": order}
+    for mode, sequential in (("parallel", False), ("sequential", True)):
+        name = f"Paper1Container{'Seq' if sequential else ''}.fmu"
+        out[mode], out[mode + "_build_log"] = build_container(folder, name, sequential,
+                                                              p1_description(name, sequential, order))
+    out["input"] = p1_inputs(out["sequential"], P1_STOP)
+    for key, mode, step in (("parallel_run", "parallel", P1_STEP), ("sequential_run", "sequential", P1_STEP),
+                            ("sequential_run_10ms", "sequential", MASTER_STEP)):
+        FMU_LOG.clear()
+        out[key] = fmpy.simulate_fmu(str(out[mode]), logger=_log_message, start_time=0.0, stop_time=P1_STOP,
+                                     step_size=step, output_interval=step, input=out["input"], output=P1_OUTPUTS)
+        out[key + "_log"] = list(FMU_LOG)
+    for method in ("jacobi", "gauss-seidel"):
+        res = orchestrator.run("paper1", algorithm=method, step_s=P1_STEP, stop_time_s=P1_STOP, plots=False)
+        assert res.complete, res.error
+        out[method] = res.data
+    return out
+
+
+def p1_on_orchestrator_grid(run, data, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Indices into the container run (every ``step``) of the orchestrator's recorded
+    times (every 20 ms), and those times."""
+    t = data.index.to_numpy()
+    k = np.round(t / step)
+    assert np.allclose(k * step, t, atol=1e-9, rtol=0)
+    idx = k.astype(int)
+    assert np.allclose(run["time"][idx], t, atol=1e-9, rtol=0)
+    return idx, t
+
+
+def test_paper1_container_interface(paper1):
+    """One Co-Simulation FMU with the five signal inputs and the chosen outputs; the two
+    MotorGroup instances are separate embedded FMUs of the same model."""
+    fmu = paper1["parallel"]
+    md = fmpy.read_model_description(str(fmu))
+    assert md.coSimulation is not None and md.modelExchange is None
+    inputs = {v.name: v.type for v in md.modelVariables if v.causality == "input"}
+    outputs = {v.name: v for v in md.modelVariables if v.causality == "output"}
+    assert inputs == {"v_ref": "Real", "u_line": "Real", "rail_condition": "Integer", "gradient": "Real",
+                      "curve_radius": "Real"}
+    assert list(outputs) == P1_OUTPUTS
+    assert outputs["motor_1.reversal_phase"].type == "Integer" and outputs["supply.contactor_closed"].type == "Boolean"
+    # the exposed i_f shows the FMU's start 0, not the 22.78157 the container applies
+    assert outputs["motor_1.i_f"].start == "0"
+    with zipfile.ZipFile(fmu) as z:
+        txt = z.read("resources/container.txt").decode()
+        assert sum(1 for n in z.namelist() if n.endswith("/binaries/linux64/MotorGroup.so")) == 2
+    for comp in paper1["order"]:
+        assert f"{p1_instance(comp)} 2 0\n{PAPER1['components'][comp]['fmu']}\n" in txt
+    log = paper1["parallel_build_log"]
+    assert "step_size=0.001" in log
+    for comp in ("supply", "motor_1", "motor_2", "controller"):
+        assert (f"Loop of links through the embedded FMU '{p1_instance(comp)}': it is initialized without the "
+                "values its inputs get from the loop.") in log
+    assert f"stop_time=3.0 (deduced from '{p1_instance(paper1['order'][0])}')" in log
+    problems = validate_fmu(str(fmu))
+    assert [p for p in problems if not p.startswith("ModelStructure/InitialUnknowns")] == []
+
+
+def test_paper1_container_instance_names(paper1, tmp_path):
+    """The two instance-name traps of the comment above, with the tools' own messages."""
+    folder = paper1["folder"]
+    order = paper1["order"]
+    # 1. the tool's default name of a second instance, "MotorGroup-1.fmu"
+    desc = p1_description("DashName.fmu", False, order)
+    rename = {p1_instance("motor_1"): "MotorGroup.fmu", p1_instance("motor_2"): "MotorGroup-1.fmu"}
+    text = json.dumps(desc)
+    for a, b in rename.items():
+        text = text.replace(json.dumps(a), json.dumps(b))
+    desc = json.loads(text)
+    desc["path"] = {k: v for k, v in desc["path"].items() if k not in rename} | {"MotorGroup-1.fmu": "MotorGroup.fmu"}
+    fmu, _ = build_container(folder, "DashName.fmu", False, desc)
+    problems = validate_fmu(str(fmu))
+    assert any(p.startswith('"motorgroup-1.i_dc" (line 2) is not a legal variable name for naming convention '
+                            '"structured"') for p in problems), problems
+    # 2. instances named after their components: a local "supply.v_dc" beside the output
+    desc = p1_description("SameName.fmu", False, order)
+    text = json.dumps(desc)
+    for comp in order:
+        text = text.replace(json.dumps(p1_instance(comp)), json.dumps(f"{comp}.fmu"))
+    desc = json.loads(text)
+    fmu, log = build_container(folder, "SameName.fmu", False, desc)  # no message about the clash
+    assert "unique" not in log and "ERROR" not in log
+    with pytest.raises(ValidationError) as err:
+        fmpy.read_model_description(str(fmu))
+    assert 'The variable name "supply.v_dc" (line 2) is not unique.' in str(err.value)
+    assert 'The variable name "vehicle.v" (line 2) is not unique.' in str(err.value)
+
+
+def test_paper1_container_inputs_follow_the_scenario(paper1):
+    """The fed inputs are paper1's signals over the window: v_ref is the speed profile
+    (linear), the rest constant there (gradient and curve change only from 145 s)."""
+    u = paper1["input"]
+    assert u["time"][0] == 0.0 and u["time"][-1] == P1_STOP
+    assert np.allclose(np.interp([0.0, 5.0, 10.0, 15.0, 20.0], u["time"], u["v_ref"]), [0.0, 1.75, 3.5, 4.1, 4.7],
+                       rtol=0, atol=1e-12)
+    assert np.all(u["u_line"] == 750.0) and np.all(u["rail_condition"] == 0)
+    assert np.all(u["gradient"] == 0.0) and np.all(u["curve_radius"] == 0.0)
+
+
+@pytest.mark.parametrize("mode,method", [("parallel", "jacobi"), ("sequential", "gauss-seidel")])
+def test_paper1_container_agrees_with_the_orchestrator(paper1, mode, method):
+    """The container (internal step 1 ms, driven at 1 ms) against orchestrator.run("paper1",
+    algorithm=method, step_s=1 ms, stop_time_s=20 s) at its recorded points (every 20 ms):
+    the four signals of the brief and four more, within TOL_P1_SAME_SCHEDULE of max
+    |signal|; the Integer and Boolean outputs equal."""
+    run = paper1[mode + "_run"]
+    assert run["time"][-1] == pytest.approx(P1_STOP)
+    errors = [m for status, m in paper1[mode + "_run_log"] if status >= 3]
+    assert errors in ([], ["Solver configure...."]), errors
+    data = paper1[method]
+    idx, _ = p1_on_orchestrator_grid(run, data, P1_STEP)
+    assert len(idx) == int(round(P1_STOP / 0.02)) + 1
+    for name in ("vehicle.v", "supply.v_dc", "motor_1.i_a", "motor_1.i_f", "motor_2.i_a", "motor_2.i_f",
+                 "vehicle.x", "controller.torque_ref"):
+        ref = data[name].to_numpy()
+        diff = np.max(np.abs(run[name][idx] - ref)) / np.max(np.abs(ref))
+        assert diff <= TOL_P1_SAME_SCHEDULE, f"{mode} {name}: {diff:.3g}"
+    for name in ("motor_1.reversal_phase", "supply.contactor_closed"):
+        assert np.array_equal(run[name][idx].astype(int), data[name].to_numpy().astype(int)), name
+
+
+def test_paper1_container_schedules(paper1):
+    """Jacobi: both motor groups see the same inputs at every step, so their currents are
+    equal; Gauss-Seidel in the orchestrator's order (motor_1 before the controller,
+    motor_2 after it) makes them differ: the two instances are separate and the
+    container's sequential schedule is the listed order."""
+    assert paper1["order"].index("motor_1") < paper1["order"].index("controller") < paper1["order"].index("motor_2")
+    par, seq = paper1["parallel_run"], paper1["sequential_run"]
+    assert np.array_equal(par["motor_1.i_a"], par["motor_2.i_a"])
+    assert np.max(np.abs(seq["motor_1.i_a"] - seq["motor_2.i_a"])) > 0.1
+
+
+def test_paper1_container_driven_at_10ms(paper1):
+    """Driven by fmpy at 10 ms the container holds its inputs (v_ref) over its ten 1 ms
+    internal steps: within TOL_P1_HELD_INPUT of the orchestrator's 1 ms run."""
+    run = paper1["sequential_run_10ms"]
+    data = paper1["gauss-seidel"]
+    idx, _ = p1_on_orchestrator_grid(run, data, MASTER_STEP)
+    for name, tol in TOL_P1_HELD_INPUT.items():
+        ref = data[name].to_numpy()
+        diff = np.max(np.abs(run[name][idx] - ref)) / np.max(np.abs(ref))
+        assert diff <= tol, f"{name}: {diff:.3g}"
+
+
+@pytest.mark.parametrize("mode", ["parallel", "sequential"])
+def test_paper1_container_physics(paper1, mode):
+    """Paper 1 over the window, from the container run alone (Fig 4-6):
+    * phase 1: speed follows v_ref = 0.35 t: least-squares slope over 1-10 s within
+      0.005 m/s2 of 0.35, each 1 s mean acceleration from 2 s to 10 s within 0.01 m/s2
+      of it, |v - v_ref| <= 0.08 m/s from 1 s (the loop starts 0.06 m/s behind);
+    * phase 2 (0.12 m/s2 from 10 s): slope over 15-20 s within 0.005 m/s2, |v - v_ref|
+      <= 0.02 m/s from 14 s;
+    * v_dc within the 500-900 V the supply admits and not above the 750 V line (motoring);
+    * full field throughout: i_f = uf/Rf within 1e-6 A (the start values i_f and x_field
+      reached the MotorGroups), no field reversal, the main contactor closed;
+    * motoring current: 0 <= i_a <= iref = 460 A."""
+    r = paper1[mode + "_run"]
+    t, v = r["time"], r["vehicle.v"]
+    v_ref = np.interp(t, [0.0, 10.0, 50.0], [0.0, 3.5, 8.3])
+    m1 = (t >= 1.0 - 1e-9) & (t <= 10.0 + 1e-9)
+    assert np.polyfit(t[m1], v[m1], 1)[0] == pytest.approx(0.35, abs=0.005)
+    i_of = {round(x): int(round(x / P1_STEP)) for x in range(0, 21)}
+    for s in range(2, 10):
+        assert v[i_of[s + 1]] - v[i_of[s]] == pytest.approx(0.35, abs=0.01), f"{s}-{s + 1} s"
+    assert np.max(np.abs(v[m1] - v_ref[m1])) <= 0.08
+    m2 = (t >= 15.0 - 1e-9)
+    assert np.polyfit(t[m2], v[m2], 1)[0] == pytest.approx(0.12, abs=0.005)
+    assert np.max(np.abs(v[t >= 14.0 - 1e-9] - v_ref[t >= 14.0 - 1e-9])) <= 0.02
+    v_dc = r["supply.v_dc"]
+    assert 500.0 <= v_dc.min() and v_dc.max() <= 750.0 + 1e-9
+    for g in ("motor_1", "motor_2"):
+        assert np.max(np.abs(r[f"{g}.i_f"] - IF_FULL)) <= 1e-6
+        assert r[f"{g}.i_a"].min() >= 0.0 and r[f"{g}.i_a"].max() <= 460.0
+    assert np.all(r["motor_1.reversal_phase"] == 0) and np.all(r["supply.contactor_closed"])

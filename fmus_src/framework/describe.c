@@ -156,6 +156,11 @@ static int print_units(void) {
         for (i = 0; i < nused; i++) seen |= !strcmp(used[i], u);
         if (!seen && nused < 64) used[nused++] = u;
     }
+    if (NZ > 0) { /* FMI 3.0 declares the event indicators as variables of unit "1" */
+        int seen = 0;
+        for (i = 0; i < nused; i++) seen |= !strcmp(used[i], "1");
+        if (!seen && nused < 64) used[nused++] = "1";
+    }
     printf("  <UnitDefinitions>\n");
     for (i = 0; i < nused; i++) {
         const UnitDef *d = find_unit(used[i]);
@@ -264,11 +269,15 @@ static int describe_fmi2(void) {
             print_dependencies(k, 1);
             printf("/>\n");
         }
-    printf("    </Outputs>\n    <Derivatives>\n");
-    for (i = 0; i < NX; i++)
-        for (k = 0; k < NUMBER_OF_VARIABLES; k++)
-            if (MODEL_VARS[k].offset == DERIVATIVE_OFFSET[i]) printf("      <Unknown index=\"%d\"/>\n", k + 1);
-    printf("    </Derivatives>\n    <InitialUnknowns>\n");
+    printf("    </Outputs>\n");
+    if (NX > 0) { /* the schema wants at least one Unknown in a Derivatives element */
+        printf("    <Derivatives>\n");
+        for (i = 0; i < NX; i++)
+            for (k = 0; k < NUMBER_OF_VARIABLES; k++)
+                if (MODEL_VARS[k].offset == DERIVATIVE_OFFSET[i]) printf("      <Unknown index=\"%d\"/>\n", k + 1);
+        printf("    </Derivatives>\n");
+    }
+    printf("    <InitialUnknowns>\n");
     for (k = 0; k < NUMBER_OF_VARIABLES; k++)
         if (is_initial_unknown(k)) printf("      <Unknown index=\"%d\"/>\n", k + 1);
     printf("    </InitialUnknowns>\n  </ModelStructure>\n");
