@@ -479,3 +479,18 @@ def test_reversal_withdrawn_midway_never_gives_torque_against_the_request(path):
     # Rq; the field is still settling after its double reversal)
     assert last(r, "torque") > 0.9 * min(1000.0, last(r, "torque_max"))
     assert np.all(r["i_a"] >= 0.0)
+
+
+def test_events_are_located_inside_the_solver_step(path):
+    """The framework locates an event indicator's crossing inside a Co-Simulation
+    sub-step (bisection) instead of switching at the sub-step's end: a field reversal
+    integrated with solver_step 1 ms follows the 10 us reference within 1 A of armature
+    current (switching at sub-step ends, the same run is off by about 100 A)."""
+    w = 150.0
+    rows = [(0.0, V_DC, w, 1000.0), (0.5, V_DC, w, 1000.0), (0.5, V_DC, w, -1000.0), (3.0, V_DC, w, -1000.0)]
+    out = ("i_a", "i_f", "torque")
+    coarse = sim(path, 3.0, rows, start={**ESTABLISHED, "solver_step": 1e-3}, outputs=out, step=1e-3)
+    fine = sim(path, 3.0, rows, start={**ESTABLISHED, "solver_step": 1e-5}, outputs=out, step=1e-3)
+    assert np.max(np.abs(coarse["i_a"] - fine["i_a"])) < 1.0          # A
+    assert np.max(np.abs(coarse["torque"] - fine["torque"])) < 1.0    # N.m
+    assert np.max(np.abs(coarse["i_f"] - fine["i_f"])) < 1e-4         # A

@@ -175,13 +175,23 @@ void core_update(Instance *inst) {
     inst->s.dirty = 0;
 }
 
-static void store_indicators(ModelData *d) {
+/* Indicators at an accepted point. at_event: the point of an event, where an indicator
+ * the event left exactly at zero must not trigger again by moving away from it (an ME
+ * importer's root finding ignores a root at the start of its interval); one that
+ * integration brings to zero still counts when it goes on to the other side. */
+static void store_indicators_at(ModelData *d, int at_event) {
 #if NZ > 0
     model_event_indicators(d, d->z_prev);
+    for (int i = 0; i < NZ; i++)
+        if (d->z_prev[i] != 0.0) d->z_event_zero[i] = 0;
+        else if (at_event) d->z_event_zero[i] = 1;
 #else
     (void)d;
+    (void)at_event;
 #endif
 }
+
+static void store_indicators(ModelData *d) { store_indicators_at(d, 0); }
 
 static int values_finite(Instance *inst) {
     for (int i = 0; i < NUMBER_OF_VARIABLES; i++) {
@@ -213,7 +223,7 @@ Status core_exit_initialization(Instance *inst) {
     }
     model_init(&inst->s.d);
     model_calculate(&inst->s.d);
-    store_indicators(&inst->s.d);
+    store_indicators_at(&inst->s.d, 1); /* the start is an event point */
     inst->s.dirty = 0;
     if (!values_finite(inst)) {
         inst->mode = M_ERROR;
@@ -225,28 +235,83 @@ Status core_exit_initialization(Instance *inst) {
 
 /* ---- Co-Simulation ----------------------------------------------------------------- */
 
-/* Event handling after an accepted solver step: the same discrete changes an ME
- * importer would trigger from the event indicators and time events. */
-static void handle_events_cs(Instance *inst) {
-    ModelData *d = &inst->s.d;
-    int event = d->time >= d->next_event_time - 1e-12;
+/* ---- Co-Simulation: sub-steps with located events ------------------------------- */
+
+/* Bisection stops when the crossing is bracketed this tightly [s]. */
+#define EVENT_TIME_TOLERANCE 1e-10
+/* More events than this inside one sub-step (a chattering indicator): the rest of the
+ * sub-step is taken whole, with the events at its end. */
+#define MAX_EVENTS_PER_SUBSTEP 16
+
+/* Did an event indicator change sign since the last accepted point (d->z_prev)?
+ * (Zero counts as the negative side, except right after the event that left it there.) */
+static int indicators_crossed(const ModelData *d) {
 #if NZ > 0
     double z[NZ];
     model_event_indicators(d, z);
-    for (int i = 0; i < NZ && !event; i++)
-        if ((z[i] > 0) != (d->z_prev[i] > 0)) event = 1;
+    for (int i = 0; i < NZ; i++)
+        if (!d->z_event_zero[i] && (z[i] > 0) != (d->z_prev[i] > 0)) return 1;
+#else
+    (void)d;
 #endif
-    if (!event) {
-#if NZ > 0
-        memcpy(d->z_prev, z, sizeof z);
-#endif
-        return;
-    }
+    return 0;
+}
+
+/* From the state saved in `from`, integrate to time t (one Dormand-Prince step). */
+static void integrate_from(ModelData *d, const ModelData *from, double t) {
+    memcpy(d, from, sizeof *d);
+    if (t > from->time) solver_dopri5_step(d, t - from->time);
+    d->time = t;
+    model_calculate(d);
+}
+
+/* The discrete changes an ME importer makes at an event (fmi2NewDiscreteStates). */
+static void apply_event(Instance *inst) {
+    ModelData *d = &inst->s.d;
     if (d->time >= d->next_event_time - 1e-12) d->next_event_time = INFINITY;
     model_event_update(d);
     model_calculate(d);
-    store_indicators(d);
-    LOG_EVENT(inst, "event at t=%.9g", d->time);
+    store_indicators_at(d, 1);
+    LOG_EVENT(inst, "event at t=%.12g", d->time);
+}
+
+/* One sub-step from d->time to t1. A time event inside it shortens the step to the
+ * event; an indicator that changes sign inside it is located by bisection (a fresh
+ * Dormand-Prince step from the sub-step's start to each trial time), the event is
+ * handled at the crossing, and integration goes on to t1. So mode switches happen
+ * where an ME importer with root finding would put them, not at the sub-step's end. */
+static void substep(Instance *inst, double t1) {
+    ModelData *d = &inst->s.d;
+    ModelData *start = &inst->substep_start;
+    for (int events = 0; events < MAX_EVENTS_PER_SUBSTEP; events++) {
+        const double t0 = d->time;
+        const double te = d->next_event_time;
+        const int time_event_inside = te > t0 + 1e-12 && te < t1 - 1e-12;
+        const double ts = time_event_inside ? te : t1;
+        memcpy(start, d, sizeof *d);
+        integrate_from(d, start, ts);
+        if (indicators_crossed(d)) {
+            double lo = t0, hi = ts;
+            while (hi - lo > EVENT_TIME_TOLERANCE * fmax(1.0, fabs(t0))) {
+                const double mid = 0.5 * (lo + hi);
+                integrate_from(d, start, mid);
+                if (indicators_crossed(d)) hi = mid;
+                else lo = mid;
+            }
+            integrate_from(d, start, hi);
+            apply_event(inst);
+        } else if (time_event_inside || d->time >= d->next_event_time - 1e-12) {
+            apply_event(inst);
+        } else {
+            store_indicators(d);
+        }
+        if (d->time >= t1) return;
+    }
+    /* A chattering indicator: finish the sub-step, events at its end. */
+    memcpy(start, d, sizeof *d);
+    integrate_from(d, start, t1);
+    if (indicators_crossed(d) || d->time >= d->next_event_time - 1e-12) apply_event(inst);
+    else store_indicators(d);
 }
 
 Status core_do_step(Instance *inst, double t, double h) {
@@ -267,17 +332,13 @@ Status core_do_step(Instance *inst, double t, double h) {
     }
     core_update(inst);
     memcpy(&inst->backup, d, sizeof *d);
+    d->time = t;
     /* Equal sub-steps no longer than solver_step, landing exactly on t + h. */
     n = (long)ceil(h / d->solver_step - 1e-9);
     if (n < 1) n = 1;
     dt = h / (double)n;
     t_end = t + h;
-    for (long k = 1; k <= n; k++) {
-        solver_dopri5_step(d, dt);
-        d->time = (k == n) ? t_end : t + (double)k * dt;
-        model_calculate(d);
-        handle_events_cs(inst);
-    }
+    for (long k = 1; k <= n; k++) substep(inst, (k == n) ? t_end : t + (double)k * dt);
     if (!values_finite(inst)) {
         memcpy(d, &inst->backup, sizeof *d);
         return ST_ERROR;
@@ -294,7 +355,7 @@ Status core_new_discrete_states(Instance *inst, int *states_changed, int *next_d
     if (d->time >= d->next_event_time - 1e-12) d->next_event_time = INFINITY;
     *states_changed = model_event_update(d) ? 1 : 0;
     model_calculate(d);
-    store_indicators(d);
+    store_indicators_at(d, 1);
     inst->s.dirty = 0;
     *next_defined = isfinite(d->next_event_time) ? 1 : 0;
     *next_time = *next_defined ? d->next_event_time : 0.0;

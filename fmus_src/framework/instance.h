@@ -43,6 +43,7 @@ struct Instance {
     LogFunction log;   /* set by the API layer */
     char name[128];
     ModelData backup;  /* pre-step copy, restored when a doStep fails */
+    ModelData substep_start; /* scratch of the event location (not part of the FMU state) */
 };
 
 /* Logging; errors and warnings are always passed on, events only with logging on. */

@@ -85,6 +85,7 @@ typedef struct {
     ModelInternal in;
     double next_event_time;        /* time event requested by the model, INFINITY if none */
     double z_prev[NZ > 0 ? NZ : 1]; /* event indicators after the last accepted step */
+    int z_event_zero[NZ > 0 ? NZ : 1]; /* indicator left exactly at zero by an event */
 } ModelData;
 
 typedef struct {
