@@ -175,23 +175,24 @@ void core_update(Instance *inst) {
     inst->s.dirty = 0;
 }
 
-/* Indicators at an accepted point. at_event: the point of an event, where an indicator
- * the event left exactly at zero must not trigger again by moving away from it (an ME
- * importer's root finding ignores a root at the start of its interval); one that
- * integration brings to zero still counts when it goes on to the other side. */
-static void store_indicators_at(ModelData *d, int at_event) {
+/* Indicators at an accepted point. z_before (or NULL): the indicators just before the
+ * event at this point; one that the event itself moved to exactly zero (its
+ * definition changed with the mode, e.g. from a voltage to a current) must not
+ * trigger again by leaving zero, as an ME importer's root finding ignores a root at
+ * the start of its interval. An indicator that was already zero keeps counting zero
+ * as its negative side, so it still triggers when it becomes positive. */
+static void store_indicators_at(ModelData *d, const double *z_before) {
 #if NZ > 0
     model_event_indicators(d, d->z_prev);
     for (int i = 0; i < NZ; i++)
-        if (d->z_prev[i] != 0.0) d->z_event_zero[i] = 0;
-        else if (at_event) d->z_event_zero[i] = 1;
+        d->z_event_zero[i] = z_before && d->z_prev[i] == 0.0 && z_before[i] != 0.0;
 #else
     (void)d;
-    (void)at_event;
+    (void)z_before;
 #endif
 }
 
-static void store_indicators(ModelData *d) { store_indicators_at(d, 0); }
+static void store_indicators(ModelData *d) { store_indicators_at(d, NULL); }
 
 static int values_finite(Instance *inst) {
     for (int i = 0; i < NUMBER_OF_VARIABLES; i++) {
@@ -223,7 +224,7 @@ Status core_exit_initialization(Instance *inst) {
     }
     model_init(&inst->s.d);
     model_calculate(&inst->s.d);
-    store_indicators_at(&inst->s.d, 1); /* the start is an event point */
+    store_indicators(&inst->s.d);
     inst->s.dirty = 0;
     if (!values_finite(inst)) {
         inst->mode = M_ERROR;
@@ -268,10 +269,14 @@ static void integrate_from(ModelData *d, const ModelData *from, double t) {
 /* The discrete changes an ME importer makes at an event (fmi2NewDiscreteStates). */
 static void apply_event(Instance *inst) {
     ModelData *d = &inst->s.d;
+    double z_before[NZ > 0 ? NZ : 1] = {0};
+#if NZ > 0
+    model_event_indicators(d, z_before);
+#endif
     if (d->time >= d->next_event_time - 1e-12) d->next_event_time = INFINITY;
     model_event_update(d);
     model_calculate(d);
-    store_indicators_at(d, 1);
+    store_indicators_at(d, z_before);
     LOG_EVENT(inst, "event at t=%.12g", d->time);
 }
 
@@ -355,7 +360,7 @@ Status core_new_discrete_states(Instance *inst, int *states_changed, int *next_d
     if (d->time >= d->next_event_time - 1e-12) d->next_event_time = INFINITY;
     *states_changed = model_event_update(d) ? 1 : 0;
     model_calculate(d);
-    store_indicators_at(d, 1);
+    store_indicators(d);
     inst->s.dirty = 0;
     *next_defined = isfinite(d->next_event_time) ? 1 : 0;
     *next_time = *next_defined ? d->next_event_time : 0.0;
