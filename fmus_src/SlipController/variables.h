@@ -20,16 +20,6 @@
 #define MODEL_DEFAULT_STEP_SIZE 1e-3
 #define MODEL_NUMBER_OF_EVENT_INDICATORS 3
 
-/* Table 1 defaults of the derived mechanical quantities, as constant expressions
- * (start values must be compile-time constants). They are vehicle_Jeqv_default() and
- * vehicle_m_stc_default() of vehicle.h written out with its Table 1 macros:
- * Jeqv = mr*rr^2*l/2 + Jg + (Jw + Jbr + Jx)/ng^2 (after Eq 3 and Eq 10), Eq 4 for m_stc.
- * tests/test_slipcontroller.py checks them against the formulas. */
-#define SLIP_JEQV_TABLE1 (0.5 * VEHICLE_MR * VEHICLE_RR * VEHICLE_RR * VEHICLE_L + VEHICLE_JG + \
-                          (VEHICLE_JW + VEHICLE_JBR + VEHICLE_JX) / (VEHICLE_NG * VEHICLE_NG))
-#define SLIP_M_STC_TABLE1 (VEHICLE_MPASS + VEHICLE_MVB + VEHICLE_N * VEHICLE_M * (2.0 * VEHICLE_MW + VEHICLE_MX + VEHICLE_MBR) + \
-                           (VEHICLE_MB1 + VEHICLE_MB2 + VEHICLE_MB3) + (VEHICLE_MR + VEHICLE_MG) * VEHICLE_L)
-
 #define INF INFINITY
 #define NO_LIMIT 1e12
 /* X(type, name, causality, variability, initial, start, min, max, unit, description) */
@@ -54,10 +44,10 @@
     X(T_REAL, a2_low, C_PARAMETER, V_FIXED, I_EXACT, BURCKHARDT_A2_LOW, 1e-9, INF, "1", "Burckhardt alpha2, low-adhesion rail (Table 1)") \
     X(T_REAL, a3_low, C_PARAMETER, V_FIXED, I_EXACT, BURCKHARDT_A3_LOW, 1e-12, INF, "1", "Burckhardt alpha3, low-adhesion rail (Table 1)") \
     /* ---- vehicle (Table 1, via vehicle.h) ---- */ \
-    X(T_REAL, Jeqv, C_PARAMETER, V_FIXED, I_EXACT, SLIP_JEQV_TABLE1, 1e-9, INF, "kg.m2", "Equivalent inertia at the motor shaft, Jm + Jg + (Jw + Jbr + Jx)/ng^2 (after Eq 10, Table 1); scales the Eq 19 torque") \
+    X(T_REAL, Jeqv, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_JEQV_TABLE1, 1e-9, INF, "kg.m2", "Equivalent inertia at the motor shaft, Jm + Jg + (Jw + Jbr + Jx)/ng^2 (after Eq 10, Table 1); scales the Eq 19 torque") \
     X(T_REAL, r0, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_R0, 1e-3, INF, "m", "Nominal wheel rolling radius (Table 1); enters Eq 21 and the wheel-speed-based linear speed r0*omega_w") \
     X(T_REAL, ng, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_NG, 1e-3, INF, "1", "Gear reduction ratio (Table 1); converts the acceleration loop's force to motor torque") \
-    X(T_REAL, m_stc, C_PARAMETER, V_FIXED, I_EXACT, SLIP_M_STC_TABLE1, 1, INF, "kg", "Total static mass (Eq 4, Table 1); with Jeqv it gives the loop mass m_stc + Jeqv*ng^2/r0^2 of the acceleration loop") \
+    X(T_REAL, m_stc, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_M_STC_TABLE1, 1, INF, "kg", "Total static mass (Eq 4, Table 1); with Jeqv it gives the loop mass m_stc + Jeqv*ng^2/r0^2 of the acceleration loop") \
     X(T_REAL, v_slip_min, C_PARAMETER, V_FIXED, I_EXACT, 0.1, 1e-6, INF, "m/s", "Regularisation of the slip output's denominator, max(|V|, v_slip_min) (decision 3)") \
     /* ---- slip control, Eq 19 (control_mode 1) ---- */ \
     X(T_REAL, gamma1, C_PARAMETER, V_FIXED, I_EXACT, 400, 0, INF, "1", "Super-twisting proportional gain gamma1 > 0 (Eq 19, Table 1; SI numbers: e in rad/s, Te in N.m)") \

@@ -47,6 +47,14 @@
 #define VEHICLE_CR1_SMALL 500.0      /* R < 350 m */
 #define VEHICLE_CR2_SMALL 30.0
 
+/* Derived Table 1 values as constant expressions, for start values (a variable
+ * table's start column cannot call the functions below): Eq 4 and the equivalent
+ * inertia after Eq 10, Jeqv = mr*rr^2*l/2 + Jg + (Jw + Jbr + Jx)/ng^2. */
+#define VEHICLE_M_STC_TABLE1 (VEHICLE_MPASS + VEHICLE_MVB + VEHICLE_N * VEHICLE_M * (2.0 * VEHICLE_MW + VEHICLE_MX + VEHICLE_MBR) + \
+                              (VEHICLE_MB1 + VEHICLE_MB2 + VEHICLE_MB3) + (VEHICLE_MR + VEHICLE_MG) * VEHICLE_L)
+#define VEHICLE_JEQV_TABLE1 (0.5 * VEHICLE_MR * VEHICLE_RR * VEHICLE_RR * VEHICLE_L + VEHICLE_JG + \
+                             (VEHICLE_JW + VEHICLE_JBR + VEHICLE_JX) / (VEHICLE_NG * VEHICLE_NG))
+
 /* Eq 4: total static mass. The paper's "mmotor" is the motor mass mr of Table 1. */
 static inline double vehicle_m_stc(double mpass, double mvb, double n, double m, double mw,
                                    double mx, double mbr, double mb1, double mb2, double mb3,
