@@ -1,12 +1,12 @@
 """Railway traction co-simulation: FMI FMUs of a light-rail traction system
 (Uyulan et al. 2017) and a Python master algorithm that steps them."""
 from .fmus import MODEL_IDENTIFIERS, copy_fmus, fmu_dir, fmu_path, fmu_paths
-from .api import run, validate
+from .errors import FMULoadError, ScenarioError, SimulationError
 from .results import Result
-from .scenario import ScenarioError
-from .master import SimulationError
-from .ssp import export_ssp, load_ssp
+from .ssp import load_ssp
+from .api import export_ssp, run, validate
 
 __all__ = ["MODEL_IDENTIFIERS", "copy_fmus", "fmu_dir", "fmu_path", "fmu_paths",
-           "run", "validate", "Result", "ScenarioError", "SimulationError", "export_ssp", "load_ssp"]
+           "run", "validate", "Result", "ScenarioError", "SimulationError", "FMULoadError",
+           "export_ssp", "load_ssp"]
 __version__ = "0.1.0"

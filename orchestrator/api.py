@@ -1,4 +1,6 @@
-"""The Python API: ``validate`` a scenario, ``run`` it. The CLI is a thin layer over this.
+"""The Python API: ``validate`` a scenario, ``run`` it, ``export_ssp`` it. The CLI is
+a thin layer over this; this is the one module that ties scenario, system, master,
+results, the traction KPIs and figures, and SSP together.
 
 >>> from orchestrator import run
 >>> result = run("paper2", out_dir="results/paper2")      # doctest: +SKIP
@@ -10,29 +12,42 @@ import logging
 from pathlib import Path
 
 from .master import Master
-from .results import Result, build_dataframe, compute_summary, write_results
-from .scenario import Scenario, load_scenario
+from .results import Result, build_dataframe, run_summary, write_results
+from .scenario import Scenario, load_scenario, resolve_scenario_path, scenario_from_document
+from .ssp.reader import load_ssp
+from .ssp.writer import write_ssp
 from .system import System, build_system, parameter_values
+from .traction.kpis import traction_kpis
 
 log = logging.getLogger(__name__)
+
+
+def load(scenario: str | Path | dict | Scenario, overrides: list[str] | dict | None = None,
+         algorithm: str | None = None, step_s: float | None = None,
+         stop_time_s: float | None = None) -> Scenario:
+    """A checked Scenario from a built-in name, a JSON path, an ``.ssp`` path or a dict
+    (an ``.ssp`` is read into a scenario document by :func:`orchestrator.ssp.load_ssp`)."""
+    if isinstance(scenario, Scenario):
+        return scenario
+    if not isinstance(scenario, dict):
+        path = resolve_scenario_path(scenario)
+        if path.suffix.lower() == ".ssp":
+            return scenario_from_document(load_ssp(path), path, overrides, algorithm, step_s, stop_time_s)
+    return load_scenario(scenario, overrides=overrides, algorithm=algorithm, step_s=step_s,
+                         stop_time_s=stop_time_s)
 
 
 def prepare(scenario: str | Path | dict | Scenario, overrides: list[str] | dict | None = None,
             algorithm: str | None = None, step_s: float | None = None,
             stop_time_s: float | None = None) -> System:
     """Load a scenario and check it against its FMUs; raises ScenarioError."""
-    if isinstance(scenario, Scenario):
-        sc = scenario
-    else:
-        sc = load_scenario(scenario, overrides=overrides, algorithm=algorithm, step_s=step_s,
-                           stop_time_s=stop_time_s)
-    return build_system(sc)
+    return build_system(load(scenario, overrides, algorithm, step_s, stop_time_s))
 
 
 def validate(scenario: str | Path | dict, overrides: list[str] | dict | None = None,
              algorithm: str | None = None, step_s: float | None = None) -> list[str]:
     """Check a scenario without running it. Returns the warnings (e.g. unconnected
-    inputs); raises :class:`~orchestrator.scenario.ScenarioError` on the first error."""
+    inputs); raises :class:`~orchestrator.errors.ScenarioError` on the first error."""
     return prepare(scenario, overrides, algorithm, step_s).warnings
 
 
@@ -51,11 +66,11 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
     """
     system = prepare(scenario, overrides, algorithm, step_s, stop_time_s)
     sc = system.scenario
-    master = Master(system, logging_on=fmu_logging)
-    data = master.run(progress=progress, timing=timing)
+    data = Master(system, logging_on=fmu_logging).run(progress=progress, timing=timing)
     df = build_dataframe(data)
     params = parameter_values(system)
-    summary = compute_summary(df, data, sc.name, sc.method, sc.step_s, params)
+    summary = run_summary(data, sc.name, sc.method, sc.step_s)
+    summary.update(traction_kpis(df, params))
     if timing:
         summary["fmu_step_time_s"] = data.fmu_step_time_s
     result = Result(scenario=sc.name, data=df, summary=summary, complete=data.complete,
@@ -64,6 +79,19 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
         result.out_dir = Path(out_dir)
         result.files = write_results(out_dir, df, summary, data.units)
         if plots and len(df) > 1:
-            from .plots import plot_all
+            from .traction.figures import plot_all  # matplotlib only when drawing
             result.files += plot_all(df, Path(out_dir), sc, summary, params)
     return result
+
+
+def export_ssp(scenario, out_path: str | Path, overrides: list[str] | dict | None = None,
+               algorithm: str | None = None, step_s: float | None = None,
+               stop_time_s: float | None = None, unconnected_inputs: bool = False) -> Path:
+    """Write the scenario (a built-in name, a path, a dict or a loaded Scenario) as a
+    System Structure Package. The scenario is checked against its FMUs first (a bad
+    scenario raises ScenarioError and writes nothing). ``overrides``, ``algorithm``,
+    ``step_s`` and ``stop_time_s`` are applied as for a run. Unconnected inputs get no
+    connector unless ``unconnected_inputs`` (see :func:`orchestrator.ssp.writer.build_ssd`).
+    Returns the .ssp path."""
+    system = prepare(scenario, overrides, algorithm, step_s, stop_time_s)
+    return write_ssp(system, out_path, unconnected_inputs)

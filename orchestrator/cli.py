@@ -104,7 +104,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_export_ssp(args: argparse.Namespace) -> int:
-    from .ssp import export_ssp
+    from .api import export_ssp
 
     out = export_ssp(args.scenario, args.out_ssp, overrides=args.set, algorithm=args.algorithm,
                      step_s=args.step, stop_time_s=args.stop)
@@ -164,7 +164,7 @@ def _setup_logging(verbose: int, quiet: bool) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .scenario import ScenarioError
+    from .errors import ScenarioError
 
     args = build_parser().parse_args(argv)
     _setup_logging(args.verbose, getattr(args, "quiet", False))

@@ -11,10 +11,10 @@ import shutil
 import sys
 from pathlib import Path
 
-#: Model identifiers of the FMUs this package builds (DESIGN.md section 3).
+#: Model identifiers of the FMUs this package builds (docs/design.md#interface-contract).
 MODEL_IDENTIFIERS = ("PowerSupply", "MotorGroup", "VehicleDynamics", "SlipController")
 #: Utility FMUs built alongside them (not part of the interface contract):
-#: ``SignalSource`` carries a scenario's signal tables into an SSP (orchestrator.ssp).
+#: ``SignalSource`` carries a scenario's signal tables into an SSP (orchestrator.ssp.writer).
 UTILITY_IDENTIFIERS = ("SignalSource",)
 #: Every FMU this package builds.
 ALL_IDENTIFIERS = MODEL_IDENTIFIERS + UTILITY_IDENTIFIERS

@@ -8,6 +8,11 @@ file and checks its structure; the checks that need the FMUs' model descriptions
 
 Every problem is reported as a :class:`ScenarioError` naming the file, the JSON path
 (``$.components.motor_1.fmu``) and what is wrong, before anything runs.
+
+The document is checked against the schema once; ``--set`` overrides are then applied
+to the parsed :class:`Scenario` (:func:`apply_overrides`). A System Structure Package
+is turned into a scenario document by :mod:`orchestrator.ssp.reader` (the API picks
+the reader by the file suffix), so this module reads JSON only.
 """
 from __future__ import annotations
 
@@ -21,22 +26,13 @@ from typing import Any
 import jsonschema
 
 from . import fmus
+from .errors import ScenarioError
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / "scenario.schema.json"
 
 _CONNECTION_RE = re.compile(r"^\s*([A-Za-z_]\w*)\.(\S+)\s*->\s*([A-Za-z_]\w*)\.(\S+)\s*$")
 _VARREF_RE = re.compile(r"^([A-Za-z_]\w*)\.(\S+)$")
-
-
-class ScenarioError(Exception):
-    """A scenario that cannot run: names the file, the JSON path and the problem."""
-
-    def __init__(self, file: str | Path, json_path: str, problem: str):
-        self.file = str(file)
-        self.json_path = json_path
-        self.problem = problem
-        super().__init__(f"{self.file}: {json_path}: {problem}")
 
 
 @dataclass(frozen=True)
@@ -62,6 +58,7 @@ class ComponentSpec:
     step_multiple: int = 1
     solver_step_s: float | None = None
     builtin: bool = False
+    description: str = ""
 
 
 @dataclass
@@ -83,6 +80,7 @@ class SignalSpec:
     breakpoints: list[float] = field(default_factory=list)  # time_s or position_m
     values: list[float] = field(default_factory=list)
     position: VarRef | None = None  # track tables
+    description: str = ""
 
 
 @dataclass
@@ -247,7 +245,8 @@ def _check_times(doc: dict, file: Path) -> None:
 def _parse_signal(name: str, sig: dict, file: Path) -> SignalSpec:
     jp = f"$.signals.{name}"
     targets = [parse_varref(t, file, f"{jp}.to[{i}]") for i, t in enumerate(sig["to"])]
-    spec = SignalSpec(name=name, kind=sig["type"], targets=targets, json_path=jp, unit=sig.get("unit"))
+    spec = SignalSpec(name=name, kind=sig["type"], targets=targets, json_path=jp, unit=sig.get("unit"),
+                      description=sig.get("description", ""))
     if spec.kind == "constant":
         spec.value = sig["value"]
         spec.interpolation = "step"
@@ -281,9 +280,9 @@ def parse_scenario(doc: dict, path: Path) -> Scenario:
             interface=c.get("interface", "auto"),
             parameters=dict(c.get("parameters", {})),
             start_values=dict(c.get("start_values", {})),
-            overrides=dict(c.get("_overrides", {})),
             step_multiple=c.get("step_multiple", 1),
             solver_step_s=c.get("solver_step_s"),
+            description=c.get("description", ""),
         )
     connections = []
     for i, text in enumerate(doc.get("connections", [])):
@@ -306,33 +305,11 @@ def parse_scenario(doc: dict, path: Path) -> Scenario:
     )
 
 
-def apply_options(doc: dict, overrides: list[str] | dict | None = None,
-                  algorithm: str | None = None, step_s: float | None = None,
-                  stop_time_s: float | None = None, file: Path | str = "<scenario>") -> dict:
-    """A copy of the document with command-line style options applied.
-
-    ``overrides`` are ``component.name=value`` strings (or a ``{"component.name": value}``
-    dict); whether ``name`` is a parameter or a start value is decided once the FMU's
-    model description is read.
-    """
+def apply_options(doc: dict, algorithm: str | None = None, step_s: float | None = None,
+                  stop_time_s: float | None = None) -> dict:
+    """A copy of the document with the master options of the command line applied
+    (checked by the schema with the rest of the document)."""
     doc = copy.deepcopy(doc)
-    items: list[tuple[str, str, Any]] = []
-    if isinstance(overrides, dict):
-        for k, v in overrides.items():
-            inst, _, var = k.partition(".")
-            items.append((inst, var, v))
-    else:
-        for text in overrides or []:
-            try:
-                items.append(parse_override(text))
-            except ValueError as e:
-                raise ScenarioError(file, "--set", str(e)) from None
-    comps = doc.get("components", {})
-    for inst, var, value in items:
-        if inst not in comps:
-            raise ScenarioError(file, f"--set {inst}.{var}",
-                                f"no component {inst!r}; components are " + ", ".join(comps))
-        comps[inst].setdefault("_overrides", {})[var] = value
     if algorithm is not None:
         doc.setdefault("algorithm", {})["method"] = algorithm
     if step_s is not None:
@@ -342,35 +319,58 @@ def apply_options(doc: dict, overrides: list[str] | dict | None = None,
     return doc
 
 
+def apply_overrides(sc: Scenario, overrides: list[str] | dict | None) -> None:
+    """Record ``--set`` overrides on the parsed scenario's components.
+
+    ``overrides`` are ``component.name=value`` strings (or a ``{"component.name": value}``
+    dict); whether ``name`` is a parameter or a start value is decided once the FMU's
+    model description is read (:mod:`orchestrator.system`).
+    """
+    items: list[tuple[str, str, Any]] = []
+    if isinstance(overrides, dict):
+        for key, value in overrides.items():
+            instance, _, variable = key.partition(".")
+            items.append((instance, variable, value))
+    else:
+        for text in overrides or []:
+            try:
+                items.append(parse_override(text))
+            except ValueError as e:
+                raise ScenarioError(sc.path, "--set", str(e)) from None
+    for instance, variable, value in items:
+        component = sc.components.get(instance)
+        if component is None:
+            raise ScenarioError(sc.path, f"--set {instance}.{variable}",
+                                f"no component {instance!r}; components are " + ", ".join(sc.components))
+        component.overrides[variable] = value
+
+
+def scenario_from_document(doc: Any, path: Path, overrides=None, algorithm: str | None = None,
+                           step_s: float | None = None, stop_time_s: float | None = None) -> Scenario:
+    """Check a scenario document (read from ``path``) and apply the run options."""
+    if not isinstance(doc, dict):
+        raise ScenarioError(path, "$", "a scenario must be a JSON object")
+    sc = parse_scenario(apply_options(doc, algorithm, step_s, stop_time_s), path)
+    apply_overrides(sc, overrides)
+    return sc
+
+
 def load_scenario(scenario: str | Path | dict, overrides=None, algorithm: str | None = None,
                   step_s: float | None = None, stop_time_s: float | None = None,
                   base_dir: str | Path | None = None) -> Scenario:
-    """Load and structurally check a scenario (built-in name, path of a JSON or an
-    ``.ssp``, or dict).
+    """Load and structurally check a scenario (built-in name, path of a JSON file, or dict).
 
     A dict is taken as a scenario document whose relative FMU paths are relative to
-    ``base_dir`` (default: the current directory).
+    ``base_dir`` (default: the current directory). An ``.ssp`` is read by
+    :func:`orchestrator.api.prepare` (through :mod:`orchestrator.ssp.reader`).
     """
     if isinstance(scenario, dict):
         path = Path(base_dir or Path.cwd()).resolve() / "<dict>.json"
         doc = scenario
     else:
         path = resolve_scenario_path(scenario)
-        if path.suffix.lower() == ".ssp":  # a System Structure Package (orchestrator.ssp)
-            from .ssp import load_ssp
-            doc = load_ssp(path)
-        else:
-            doc = read_json(path)
-    if not isinstance(doc, dict):
-        raise ScenarioError(path, "$", "a scenario must be a JSON object")
-    # Overrides are kept out of the schema check (the '_overrides' key is internal).
-    opts = apply_options(doc, overrides, algorithm, step_s, stop_time_s, file=path)
-    stripped = copy.deepcopy(opts)
-    for c in stripped.get("components", {}).values():
-        if isinstance(c, dict):
-            c.pop("_overrides", None)
-    check_schema(stripped, path)
-    sc = parse_scenario(stripped, path)
-    for name, c in opts["components"].items():
-        sc.components[name].overrides = dict(c.get("_overrides", {}))
-    return sc
+        if path.suffix.lower() == ".ssp":
+            raise ScenarioError(path, "$", "a System Structure Package is loaded with orchestrator.api.prepare "
+                                           "or orchestrator.load_ssp, not as a JSON scenario")
+        doc = read_json(path)
+    return scenario_from_document(doc, path, overrides, algorithm, step_s, stop_time_s)

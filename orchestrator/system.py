@@ -13,48 +13,19 @@ from __future__ import annotations
 
 import logging
 import zipfile
-from xml.etree import ElementTree
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 import fmpy
 from fmpy.model_description import ModelDescription, read_model_description
 
-from .scenario import ComponentSpec, Scenario, ScenarioError, SignalSpec, VarRef
+from .errors import ScenarioError
+from .modeldesc import EXCHANGEABLE_KINDS, Variable, feedthrough, fmi_version, has_binary, read_variables
+from .scenario import ComponentSpec, Scenario, SignalSpec, VarRef
 
 log = logging.getLogger(__name__)
-
-#: FMI type names (2.0 and 3.0) -> the master's value kinds.
-_KINDS = {
-    "Real": "real", "Float64": "real", "Float32": "real",
-    "Integer": "integer", "Enumeration": "integer", "Int32": "integer", "Int16": "integer",
-    "Int8": "integer", "UInt32": "integer", "UInt16": "integer", "UInt8": "integer",
-    "Int64": "integer", "UInt64": "integer",
-    "Boolean": "boolean", "String": "string", "Binary": "binary", "Clock": "clock",
-}
-#: FMI 3.0 types the master exchanges (others are not connectable)
-_FMI3_KINDS = {"Float64": "real", "Int32": "integer", "Boolean": "boolean", "String": "string"}
-EXCHANGEABLE_KINDS = ("real", "integer", "boolean")
-
-
-@dataclass
-class Variable:
-    component: str
-    name: str
-    vr: int
-    kind: str  # real | integer | boolean | string | ...
-    fmi_type: str
-    causality: str
-    variability: str
-    initial: str | None
-    unit: str | None
-    start: str | None
-    description: str
-
-    @property
-    def ref(self) -> str:
-        return f"{self.component}.{self.name}"
 
 
 @dataclass
@@ -120,31 +91,6 @@ class System:
 # reading one FMU
 
 
-def _unit_of(v) -> str | None:
-    if v.unit:
-        return v.unit
-    if v.declaredType is not None and v.declaredType.unit:
-        return v.declaredType.unit
-    return None
-
-
-def _has_binary(fmu_path: Path, md: ModelDescription, model_identifier: str) -> bool:
-    with zipfile.ZipFile(fmu_path) as z:
-        names = set(z.namelist())
-    if md.fmiMajorVersion == 3:
-        folder = f"binaries/{fmpy.platform_tuple}/"
-    else:
-        folder = f"binaries/{fmpy.platform}/"
-    return f"{folder}{model_identifier}{fmpy.sharedLibraryExtension}" in names
-
-
-def fmi_version(fmu_path: Path) -> str:
-    """The fmiVersion attribute of the FMU's modelDescription.xml."""
-    with zipfile.ZipFile(fmu_path) as z:
-        root = ElementTree.fromstring(z.read("modelDescription.xml"))
-    return root.get("fmiVersion") or "?"
-
-
 def read_component(spec: ComponentSpec, file: Path) -> Component:
     """Model description of one component, checked to be drivable by this master."""
     jp = f"$.components.{spec.name}.fmu"
@@ -171,7 +117,7 @@ def read_component(spec: ComponentSpec, file: Path) -> Component:
         if c not in offers:
             continue
         mi = (md.coSimulation if c == "cs" else md.modelExchange).modelIdentifier
-        if _has_binary(spec.fmu_path, md, mi):
+        if has_binary(spec.fmu_path, md, mi):
             interface = c
             break
     if interface is None:
@@ -184,26 +130,8 @@ def read_component(spec: ComponentSpec, file: Path) -> Component:
         )
     if md.fmiMajorVersion == 3 and interface == "me":
         raise ScenarioError(file, jp, f"{spec.fmu_path.name}: FMI 3.0 Model Exchange is not supported; use its Co-Simulation interface")
-    kinds = _KINDS if md.fmiMajorVersion == 2 else _FMI3_KINDS
-    variables = {}
-    for v in md.modelVariables:
-        variables[v.name] = Variable(
-            component=spec.name, name=v.name, vr=v.valueReference, kind=kinds.get(v.type, v.type),
-            fmi_type=v.type, causality=v.causality, variability=v.variability, initial=v.initial,
-            unit=_unit_of(v), start=v.start, description=v.description or "",
-        )
-    inputs = {v.name for v in md.modelVariables if v.causality == "input"}
-    feedthrough = {}
-    for u in md.outputs:
-        if u.dependencies is None:  # absent: depends on everything (FMI 2.0 3.2.6)
-            deps = set(inputs)
-        else:
-            deps = {d.name for d in u.dependencies if d.name in inputs}
-        feedthrough[u.variable.name] = deps
-    for v in md.modelVariables:
-        if v.causality == "output" and v.name not in feedthrough:
-            feedthrough[v.name] = set(inputs)
-    return Component(spec.name, spec, md, md.fmiMajorVersion, interface, variables, feedthrough)
+    variables = read_variables(md, spec.name)
+    return Component(spec.name, spec, md, md.fmiMajorVersion, interface, variables, feedthrough(md))
 
 
 # ---------------------------------------------------------------------------------

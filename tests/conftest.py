@@ -27,5 +27,5 @@ def _fmpy_logger_target_alive():
     it returns. Point it back at fmpy's console printer after each test, so a later
     FMU never logs into freed memory and capsys sees the FMUs' messages."""
     yield
-    from orchestrator.master import restore_default_fmu_logger
+    from orchestrator.adapters.logger import restore_default_fmu_logger
     restore_default_fmu_logger()

@@ -37,7 +37,8 @@ from lxml import etree
 
 from orchestrator import fmus, run
 from orchestrator.scenario import ScenarioError, builtin_scenarios
-from orchestrator.ssp import NS, SspError, export_ssp, load_ssp, schema_errors
+from orchestrator.api import export_ssp
+from orchestrator.ssp import NS, SspError, load_ssp, schema_errors
 
 REPO = Path(__file__).resolve().parents[1]
 RUNNER = str(REPO / "tests" / "ssp_runners.py")

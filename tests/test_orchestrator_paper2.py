@@ -245,7 +245,7 @@ def test_cli_run_failure_exit_code(tmp_path):
 
 
 def test_warning_status_is_logged_not_fatal(caplog):
-    from orchestrator.master import Fmi2Instance
+    from orchestrator.adapters.fmi2 import Fmi2Instance
     inst = Fmi2Instance.__new__(Fmi2Instance)
     inst.name, inst.logs = "motor_1", None
     inst.check(1, "fmi2DoStep", 2.5)

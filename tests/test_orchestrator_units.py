@@ -9,9 +9,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator.master import _table_function
-from orchestrator.plots import BURCKHARDT_TABLE1, burckhardt_mu, optimal_slip
-from orchestrator.results import integrate, slip_statistics, time_to_standstill, write_results
+from orchestrator.signals import table_function
+from orchestrator.traction.figures import BURCKHARDT_TABLE1, burckhardt_mu, optimal_slip
+from orchestrator.results import write_results
+from orchestrator.traction.columns import integrate
+from orchestrator.traction.kpis import slip_statistics, time_to_standstill
 from orchestrator.scenario import (ScenarioError, builtin_scenarios, check_schema, load_schema,
                                    parse_connection, parse_override, read_json)
 from orchestrator.system import gauss_seidel_order
@@ -82,7 +84,7 @@ def test_parse_connection_and_override():
 # -- signal tables --------------------------------------------------------------------
 
 def test_linear_table_interpolates_and_holds_outside():
-    f = _table_function([0.0, 10.0, 20.0], [0.0, 5.0, 5.0], "linear")
+    f = table_function([0.0, 10.0, 20.0], [0.0, 5.0, 5.0], "linear")
     assert f(-1.0) == 0.0
     assert f(5.0) == pytest.approx(2.5)
     assert f(10.0) == pytest.approx(5.0)
@@ -91,12 +93,12 @@ def test_linear_table_interpolates_and_holds_outside():
 
 
 def test_step_table_holds_value_from_its_time():
-    f = _table_function([0.0, 10.0, 20.0], [0, 1, 2], "step")
+    f = table_function([0.0, 10.0, 20.0], [0, 1, 2], "step")
     assert [f(t) for t in (-1, 0, 9.999, 10, 15, 20, 30)] == [0, 0, 0, 1, 1, 2, 2]
 
 
 def test_linear_table_with_a_jump():
-    f = _table_function([0.0, 1.0, 1.0, 2.0], [0.0, 1.0, 3.0, 3.0], "linear")
+    f = table_function([0.0, 1.0, 1.0, 2.0], [0.0, 1.0, 3.0, 3.0], "linear")
     assert f(0.5) == pytest.approx(0.5)
     assert f(1.0) == pytest.approx(3.0)
     assert f(1.5) == pytest.approx(3.0)
@@ -194,7 +196,7 @@ def test_optimal_slip_is_the_maximum_of_eq12():
         lam_star = optimal_slip(*a)
         lam = np.linspace(0.01, 3.0, 30001)
         assert lam[np.argmax(burckhardt_mu(lam, *a))] == pytest.approx(lam_star, abs=2e-4)
-    # DESIGN decision 4: lambda* about 1.18 for all three conditions
+    # docs/design.md, decision 4: lambda* about 1.18 for all three conditions
     assert optimal_slip(*BURCKHARDT_TABLE1["dry"]) == pytest.approx(1.18, abs=0.01)
     a1, a2, a3 = BURCKHARDT_TABLE1["dry"]
     assert burckhardt_mu(np.array([-0.5]), *a)[0] < 0

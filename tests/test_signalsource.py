@@ -9,7 +9,7 @@ from fmpy import simulate_fmu
 from fmpy.fmi1 import FMICallException
 
 from fmu_exercise import Loaded
-from orchestrator.master import _table_function
+from orchestrator.signals import table_function
 
 
 @pytest.fixture
@@ -115,7 +115,7 @@ def test_position_axis(source):
 
 
 def test_same_numbers_as_the_orchestrators_tables(source):
-    """The FMU's lookup is the orchestrator's (master._table_function) bit for bit,
+    """The FMU's lookup is the orchestrator's (signals.table_function) bit for bit,
     so a scenario's signals give the same inputs whether the master or the FMU feeds
     them; repeated breakpoints (a jump in a linear table) included."""
     rng = np.random.default_rng(7)
@@ -123,7 +123,7 @@ def test_same_numbers_as_the_orchestrators_tables(source):
     xs[5] = xs[4]  # a jump
     ys = rng.normal(size=12).round(6).tolist()
     s = start(source, {**table(1, xs, ys), **table(2, xs, ys, interpolation=1)})
-    lin, step = _table_function(xs, ys, "linear"), _table_function(xs, ys, "step")
+    lin, step = table_function(xs, ys, "linear"), table_function(xs, ys, "step")
     h = 1e-3
     for k in range(1000):
         s.doStep(k * h, h)

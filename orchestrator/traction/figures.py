@@ -16,7 +16,7 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from .results import RAIL_CONDITIONS, roles
+from .columns import RAIL_CONDITIONS, roles
 
 log = logging.getLogger(__name__)
 
@@ -27,7 +27,7 @@ TABLE1 = {"r0": 0.34, "ng": 6.92, "eta": 0.98}
 
 
 def burckhardt_mu(lam: np.ndarray, a1: float, a2: float, a3: float) -> np.ndarray:
-    """Eq 12, odd in lambda, clamped at 0 beyond the zero crossing (DESIGN 4.4)."""
+    """Eq 12, odd in lambda, clamped at 0 beyond the zero crossing (docs/design.md, decision 4)."""
     lam = np.asarray(lam, dtype=float)
     mag = a1 * (1.0 - np.exp(-a2 * np.abs(lam))) - a3 * np.abs(lam)
     return np.sign(lam) * np.maximum(mag, 0.0)
@@ -72,7 +72,7 @@ class _Figures:
                         break
                 vals.append(default if v is None else v)
             out[cond] = tuple(vals)
-        # per-unit adhesion variant (DESIGN 4.4): a2 and a3 times 100
+        # per-unit adhesion variant (docs/design.md, decision 4): a2 and a3 times 100
         for key in ("adhesion_per_unit", "adhesion_variant", "per_unit_adhesion"):
             if self.params.get(f"{self.veh}.{key}"):
                 out = {c: (a1, a2 * 100, a3 * 100) for c, (a1, a2, a3) in out.items()}

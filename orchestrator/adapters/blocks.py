@@ -1,0 +1,52 @@
+"""What every FMI adapter shares: ctypes value blocks over the exchange buffers, and
+turning an FMI status into a log line or a :class:`SimulationError`."""
+from __future__ import annotations
+
+import logging
+from ctypes import c_double, c_int, c_uint
+
+import numpy as np
+
+from ..errors import SimulationError
+from .logger import STATUS_NAMES, FmuLogs
+
+#: ctypes element type of each exchange buffer kind (FMI 2.0 types).
+CTYPES = {"real": c_double, "integer": c_int, "boolean": c_int}
+
+
+class Block:
+    """Value references and a ctypes value array for one kind of one component."""
+
+    def __init__(self, vrs: list[int], values):
+        self.n = len(vrs)
+        self.vr = (c_uint * max(1, self.n))(*vrs)
+        self.values = values
+
+
+def buffer_view(buffer: np.ndarray, start: int, n: int, ctype):
+    """ctypes array sharing memory with buffer[start:start+n]: an FMI get call into it
+    writes straight into the exchange buffer."""
+    return (ctype * max(1, n)).from_buffer(buffer, start * buffer.itemsize) if n else (ctype * 1)()
+
+
+def input_block(vrs: list[int], slots: list[int], ctype) -> Block:
+    """A block for inputs: its own value array (viewed by numpy as ``view``) and the
+    source slots to gather from (``src``, one ``numpy.take`` per step)."""
+    values = (ctype * max(1, len(vrs)))()
+    block = Block(vrs, values)
+    block.src = np.array(slots, dtype=np.intp)
+    block.view = np.ctypeslib.as_array(values)[: len(vrs)]
+    return block
+
+
+def check_status(name: str, logs: FmuLogs | None, status: int, call: str, t: float) -> None:
+    """OK passes; Warning is logged; anything worse raises SimulationError with the
+    FMU's last error message."""
+    if status == 0:
+        return
+    if status == 1:
+        logging.getLogger(f"orchestrator.fmu.{name}").warning("%s returned Warning at t = %g s", call, t)
+        return
+    detail = logs.last_error.get(name, "") if logs is not None else ""
+    raise SimulationError(name, call, t, f"returned {STATUS_NAMES.get(status, status)}"
+                          + (f": {detail}" if detail else ""))
