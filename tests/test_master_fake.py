@@ -1,0 +1,415 @@
+"""The master driven with fake instances (no FMU in the loop), like libcosim's
+mock_slave tests: each fake implements the adapter protocol, records every call,
+and computes its outputs from its inputs by a rule the test knows, so the expected
+values below are worked out by hand from the algorithm's definition.
+
+Time step h = 0.5 s so that every time t = k*h is exact in binary.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrator.adapters.blocks import check_status
+from orchestrator.errors import FMULoadError, SimulationError
+from orchestrator.master import Master, gauss_seidel_steps, step_schedule, StepEntry
+from orchestrator.modeldesc import Variable
+from orchestrator.scenario import ComponentSpec, Scenario
+from orchestrator.system import Component, Connection, System
+
+H = 0.5
+
+
+# ---------------------------------------------------------------------------------
+# fake models: outputs(inputs, state) and step(inputs, state, t, h)
+
+
+class Counter:
+    """No inputs; output y = number of steps taken so far."""
+    inputs, outputs = (), ("y",)
+
+    def __init__(self):
+        self.count = 0
+
+    def values(self, u):
+        return {"y": float(self.count)}
+
+    def step(self, u, t, h):
+        self.count += 1
+        return 0
+
+
+class Hold:
+    """Sample and hold: output z = the input u seen at its last step (0 before)."""
+    inputs, outputs = ("u",), ("z",)
+
+    def __init__(self):
+        self.held = 0.0
+        self.seen = []
+
+    def values(self, u):
+        return {"z": self.held}
+
+    def step(self, u, t, h):
+        self.held = u["u"]
+        self.seen.append(u["u"])
+        return 0
+
+
+class Affine:
+    """Direct feedthrough, no state: y = gain * u + offset."""
+    inputs, outputs = ("u",), ("y",)
+
+    def __init__(self, gain, offset):
+        self.gain, self.offset = gain, offset
+
+    def values(self, u):
+        return {"y": self.gain * u["u"] + self.offset}
+
+    def step(self, u, t, h):
+        return 0
+
+
+class Constant:
+    inputs, outputs = (), ("y",)
+
+    def __init__(self, value):
+        self.value = value
+
+    def values(self, u):
+        return {"y": self.value}
+
+    def step(self, u, t, h):
+        return 0
+
+
+class FailsAt(Counter):
+    """A Counter whose do_step returns an FMI status at a given step (0-based)."""
+
+    def __init__(self, k_fail, status=3, nan=False, exception=None):
+        super().__init__()
+        self.k_fail, self.status, self.nan, self.exception = k_fail, status, nan, exception
+
+    def values(self, u):
+        return {"y": math.nan if self.nan and self.count > self.k_fail else float(self.count)}
+
+    def step(self, u, t, h):
+        k = self.count
+        super().step(u, t, h)
+        if k == self.k_fail and self.exception is not None:
+            raise self.exception
+        return self.status if k == self.k_fail and not self.nan else 0
+
+
+# ---------------------------------------------------------------------------------
+# the fake adapter and its factory
+
+
+class FakeLogs:
+    def __init__(self):
+        self.last_error = {}
+
+
+class FakeInstance:
+    """Implements orchestrator.adapters.Instance over a fake model."""
+
+    def __init__(self, comp: Component, model, calls: list, logs: FakeLogs):
+        self.name, self.model, self.calls, self.logs = comp.name, model, calls, logs
+        self.mode = "instantiated"
+        self.inputs: dict[str, float] = {}
+
+    def bind(self, buffers, layout):
+        real = layout.kinds["real"]
+        self.buffer = buffers["real"]
+        self.input_slots = list(zip(real.input_names, real.input_slots))
+        self.output_start, self.output_names = real.output_start, real.output_names
+        self.inputs = {n: 0.0 for n in self.model.inputs}
+
+    def setup(self, start_s, stop_s):
+        self.calls.append(("setup", self.name, start_s, stop_s))
+
+    def enter_initialization(self, t):
+        self.mode = "initialization"
+
+    def exit_initialization(self, t):
+        self.mode = "step"
+
+    def make_set_inputs(self):
+        def set_inputs(t):
+            for name, slot in self.input_slots:
+                self.inputs[name] = float(self.buffer[slot])
+            self.calls.append(("set_inputs", self.name, t, self.mode, dict(self.inputs)))
+        return set_inputs
+
+    def make_get_outputs(self, extra=False):
+        def get_outputs(t):
+            values = self.model.values(self.inputs)
+            for j, name in enumerate(self.output_names):
+                self.buffer[self.output_start + j] = values[name]
+            self.calls.append(("get_outputs", self.name, t, self.mode))
+        return get_outputs
+
+    def make_do_step(self, timing=None):
+        def do_step(t, h):
+            self.calls.append(("do_step", self.name, t, h))
+            status = self.model.step(self.inputs, t, h)
+            check_status(self.name, self.logs, status, "fmi2DoStep", t)
+        return do_step
+
+    def terminate(self):
+        self.calls.append(("terminate", self.name))
+
+    def free(self):
+        self.calls.append(("free", self.name))
+
+
+class FakeFactory:
+    def __init__(self, models: dict, fail_to_open: str | None = None):
+        self.models, self.fail_to_open = models, fail_to_open
+        self.calls: list = []
+        self.logs = FakeLogs()
+        self.closed = False
+
+    def open(self, comp):
+        if comp.name == self.fail_to_open:
+            raise FMULoadError(comp.name, "fmi2Instantiate", 0.0, "cannot be loaded: fake")
+        return FakeInstance(comp, self.models[comp.name], self.calls, self.logs)
+
+    def close(self):
+        self.closed = True
+
+    def of(self, kind: str, name: str | None = None) -> list:
+        return [c for c in self.calls if c[0] == kind and (name is None or c[1] == name)]
+
+
+def fake_system(models: dict, connections: list[tuple[str, str]], method: str, n_steps: int,
+                multiples: dict | None = None, order: list[str] | None = None,
+                init_iterations: int = 20) -> System:
+    """A checked System of Real-only fake components ('a.y -> b.u' connections)."""
+    multiples = multiples or {}
+    specs, comps, vr = {}, {}, 0
+    for name, model in models.items():
+        spec = ComponentSpec(name=name, fmu="fake", fmu_path=Path(f"{name}.fmu"),
+                             step_multiple=multiples.get(name, 1))
+        variables = {}
+        for causality, names in (("output", model.outputs), ("input", model.inputs)):
+            for var in names:
+                variables[var] = Variable(name, var, vr, "real", "Real", causality, "continuous",
+                                          None, None, "0", "")
+                vr += 1
+        specs[name] = spec
+        comps[name] = Component(name, spec, None, 2, "cs", variables,
+                                {o: set(model.inputs) for o in model.outputs})
+    conns = []
+    for source, target in connections:
+        (a, ay), (b, bu) = source.split("."), target.split(".")
+        conns.append(Connection(comps[a].variables[ay], comps[b].variables[bu]))
+    scenario = Scenario(path=Path("fake.json"), name="fake", description="", start_time_s=0.0,
+                        stop_time_s=n_steps * H, components=specs, connections=[], signals={},
+                        method=method, step_s=H, init_iterations=init_iterations)
+    record = [v for c in comps.values() for v in c.outputs()] + [v for c in comps.values() for v in c.inputs()]
+    return System(scenario, comps, conns, [], order or list(models), record)
+
+
+def run_fake(models, connections, method, n_steps, **kw):
+    factory = FakeFactory(models)
+    system = fake_system(models, connections, method, n_steps, **kw)
+    data = Master(system, factory=factory).run()
+    return data, factory
+
+
+# ---------------------------------------------------------------------------------
+# ordering
+
+
+@pytest.mark.parametrize("method", ["jacobi", "gauss-seidel"])
+def test_which_value_each_component_sees(method):
+    """Counter a feeds Hold b. Gauss-Seidel steps a first, so at step k b sees a's
+    output after it: k + 1. Jacobi steps both from the values at t_k: b sees k."""
+    n = 5
+    hold = Hold()
+    data, _ = run_fake({"a": Counter(), "b": hold}, [("a.y", "b.u")], method, n)
+    assert data.complete, data.error
+    seen = [k + 1 for k in range(n)] if method == "gauss-seidel" else list(range(n))
+    assert hold.seen == seen
+    # recorded: z(t_0) = 0, then z(t_{k+1}) = the value seen at step k
+    assert list(data.columns["b.z"]) == [0.0] + [float(s) for s in seen]
+    assert list(data.columns["a.y"]) == [float(k) for k in range(n + 1)]
+    assert list(data.time_s) == [k * H for k in range(n + 1)]
+
+
+def test_the_call_order_in_one_step():
+    expected = {
+        "gauss-seidel": [("set_inputs", "a"), ("do_step", "a"), ("get_outputs", "a"),
+                         ("set_inputs", "b"), ("do_step", "b"), ("get_outputs", "b")],
+        "jacobi": [("set_inputs", "a"), ("do_step", "a"), ("set_inputs", "b"), ("do_step", "b"),
+                   ("get_outputs", "a"), ("get_outputs", "b")],
+    }
+    for method, calls in expected.items():
+        _, factory = run_fake({"a": Counter(), "b": Hold()}, [("a.y", "b.u")], method, 2)
+        stepping = [(c[0], c[1]) for c in factory.calls
+                    if c[0] in ("set_inputs", "do_step", "get_outputs") and (c[0] == "do_step" or c[3] == "step")]
+        # the exchange after initialization is one set/get per component, then the steps
+        assert stepping[4:10] == calls, method
+
+
+def test_gauss_seidel_follows_the_system_order():
+    """With the order b, a, b steps before a and sees a's value from the step before."""
+    hold = Hold()
+    run_fake({"a": Counter(), "b": hold}, [("a.y", "b.u")], "gauss-seidel", 4, order=["b", "a"])
+    assert hold.seen == [0.0, 1.0, 2.0, 3.0]
+
+
+# ---------------------------------------------------------------------------------
+# multi-rate
+
+
+@pytest.mark.parametrize("method, held", [
+    ("gauss-seidel", [0, 1, 1, 1, 4, 4, 4, 7, 7, 7]),  # s sees a's count after a stepped at k
+    ("jacobi", [0, 0, 0, 0, 3, 3, 3, 6, 6, 6]),        # s sees a's count before step k
+])
+def test_a_component_with_step_multiple_3(method, held):
+    """s (step multiple 3) steps at k = 0, 3, 6 over 3h, its input set only then and
+    held in between; its output is a sample-and-hold of a's counter."""
+    hold = Hold()
+    data, factory = run_fake({"a": Counter(), "s": hold}, [("a.y", "s.u")], method, 9, multiples={"s": 3})
+    assert data.complete, data.error
+    assert [(c[2], c[3]) for c in factory.of("do_step", "s")] == [(0.0, 3 * H), (3 * H, 3 * H), (6 * H, 3 * H)]
+    assert [c[2] for c in factory.of("set_inputs", "s") if c[3] == "step"] == [0.0, 0.0, 3 * H, 6 * H]
+    assert len(factory.of("do_step", "a")) == 9
+    assert list(data.columns["s.z"]) == [float(v) for v in held]
+
+
+def test_the_last_multi_rate_step_ends_at_the_stop_time():
+    """8 base steps, multiple 3: steps at k = 0, 3, 6, the last one over 2h only."""
+    _, factory = run_fake({"a": Counter(), "s": Hold()}, [("a.y", "s.u")], "jacobi", 8, multiples={"s": 3})
+    assert [(c[2], c[3]) for c in factory.of("do_step", "s")] == [(0.0, 3 * H), (3 * H, 3 * H), (6 * H, 2 * H)]
+
+
+def test_step_schedule():
+    entries = [StepEntry(m, m * H, None, None, None) for m in (1, 2, 3)]
+    schedule = step_schedule(entries)
+    assert len(schedule) == 6
+    assert [[e.multiple for e in due] for due in schedule] == [[1, 2, 3], [1], [1, 2], [1, 3], [1, 2], [1]]
+
+
+# ---------------------------------------------------------------------------------
+# initialization
+
+
+def test_initialization_sweeps_until_the_values_settle():
+    """c1 = 5, c2 = 2*c1, c3 = c2 + 1, swept in the worst order (c3, c2, c1): sweep 1
+    gives (5, 0, 1), sweep 2 (5, 10, 1), sweep 3 (5, 10, 11), sweep 4 the same, so it
+    stops after 4 sweeps."""
+    models = {"c1": Constant(5.0), "c2": Affine(2.0, 0.0), "c3": Affine(1.0, 1.0)}
+    factory = FakeFactory(models)
+    system = fake_system(models, [("c1.y", "c2.u"), ("c2.y", "c3.u")], "gauss-seidel", 1, order=["c3", "c2", "c1"])
+    master = Master(system, factory=factory)
+    master.initialize()
+    real = master.buffers["real"]
+    slot = {n: i for i, n in enumerate(master.layout.slot_names["real"])}
+    assert (real[slot["c1.y"]], real[slot["c2.y"]], real[slot["c3.y"]]) == (5.0, 10.0, 11.0)
+    for name in models:
+        assert len([c for c in factory.of("get_outputs", name) if c[3] == "initialization"]) == 4
+    master.cleanup()
+
+
+def test_initialization_that_does_not_settle_warns(caplog):
+    """a.y = a.u + 1 fed back to itself changes in every sweep: all 5 sweeps run."""
+    models = {"a": Affine(1.0, 1.0)}
+    factory = FakeFactory(models)
+    system = fake_system(models, [("a.y", "a.u")], "jacobi", 1, init_iterations=5)
+    master = Master(system, factory=factory)
+    with caplog.at_level(logging.WARNING, logger="orchestrator.master"):
+        master.initialize()
+    assert len([c for c in factory.of("get_outputs", "a") if c[3] == "initialization"]) == 5
+    assert "still changing after 5 sweeps" in caplog.text
+    master.cleanup()
+
+
+# ---------------------------------------------------------------------------------
+# stops and errors
+
+
+def test_a_nan_stops_the_run_naming_component_variable_and_time():
+    """bad's output turns NaN after its step k = 3, i.e. at t = 4h: rows t = 0 .. 3h
+    are kept, the error names bad.y and t = 2 s."""
+    data, factory = run_fake({"bad": FailsAt(3, nan=True)}, [], "jacobi", 10)
+    assert not data.complete
+    assert data.error == f"bad: y at t = {4 * H:.6g} s: value is nan (not finite)"
+    assert list(data.time_s) == [0.0, H, 2 * H, 3 * H]
+    assert data.steps_done == 3
+    assert factory.of("terminate") and factory.of("free") and factory.closed
+
+
+def test_an_fmi_error_from_do_step_names_component_call_and_time():
+    """do_step returns Error at k = 2 (t = 1 s); the FMU's last message is included;
+    rows t = 0, h, 2h are kept; every instance is terminated and freed."""
+    factory = FakeFactory({"a": Counter(), "b": FailsAt(2)})
+    factory.logs.last_error["b"] = "the model went wrong"
+    system = fake_system(factory.models, [], "gauss-seidel", 10)
+    data = Master(system, factory=factory).run()
+    assert not data.complete
+    assert data.error == "b: fmi2DoStep at t = 1 s: returned Error: the model went wrong"
+    assert list(data.time_s) == [0.0, H, 2 * H]
+    assert list(data.columns["a.y"]) == [0.0, 1.0, 2.0]
+    assert [c[1] for c in factory.of("free")] == ["a", "b"] and factory.closed
+
+
+def test_a_warning_status_is_logged_and_the_run_goes_on(caplog):
+    with caplog.at_level(logging.WARNING):
+        data, _ = run_fake({"w": FailsAt(1, status=1)}, [], "jacobi", 3)
+    assert data.complete
+    assert "fmi2DoStep returned Warning at t = 0.5 s" in caplog.text
+
+
+def test_an_fmu_that_cannot_be_loaded_is_an_incomplete_run():
+    factory = FakeFactory({"a": Counter(), "b": Counter()}, fail_to_open="b")
+    data = Master(fake_system(factory.models, [], "jacobi", 3), factory=factory).run()
+    assert not data.complete
+    assert data.error.startswith("b: fmi2Instantiate at t = 0 s: cannot be loaded")
+    assert [c[1] for c in factory.of("free")] == ["a"] and factory.closed
+
+
+def test_a_bug_is_not_taken_for_an_incomplete_run():
+    """Anything but a SimulationError propagates (after every instance is freed)."""
+    factory = FakeFactory({"a": Counter(), "b": FailsAt(1, exception=ZeroDivisionError("a bug"))})
+    master = Master(fake_system(factory.models, [], "jacobi", 3), factory=factory)
+    with pytest.raises(ZeroDivisionError, match="a bug"):
+        master.run()
+    assert [c[1] for c in factory.of("free")] == ["a", "b"] and factory.closed
+
+
+def test_check_status_raises_only_for_discard_and_worse():
+    check_status("x", FakeLogs(), 0, "call", 0.0)
+    check_status("x", FakeLogs(), 1, "call", 0.0)
+    for status, name in ((2, "Discard"), (3, "Error"), (4, "Fatal")):
+        with pytest.raises(SimulationError, match=f"x: call at t = 1.5 s: returned {name}"):
+            check_status("x", FakeLogs(), status, "call", 1.5)
+
+
+# ---------------------------------------------------------------------------------
+# the engine seam
+
+
+def test_another_engine_can_run_chunks_of_steps():
+    """An engine that runs the Python Gauss-Seidel loop 3 steps at a time, called by
+    the master for the whole run, gives the same result as the default."""
+    chunks = []
+
+    def engine(stepping, k_begin, k_end):
+        for k in range(k_begin, k_end, 3):
+            chunks.append((k, min(k + 3, k_end)))
+            gauss_seidel_steps(stepping, k, min(k + 3, k_end))
+
+    models = {"a": Counter(), "b": Hold()}
+    system = fake_system(models, [("a.y", "b.u")], "gauss-seidel", 7)
+    data = Master(system, factory=FakeFactory(models)).run(engine=engine)
+    reference, _ = run_fake({"a": Counter(), "b": Hold()}, [("a.y", "b.u")], "gauss-seidel", 7)
+    assert chunks == [(0, 3), (3, 6), (6, 7)]
+    for name in reference.columns:
+        np.testing.assert_array_equal(data.columns[name], reference.columns[name])
