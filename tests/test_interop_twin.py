@@ -47,7 +47,7 @@ TOL_ALONE = 1e-9
 #: Relative agreement of v, omega_w, slip in paper scenario 2 with the twin swapped in.
 TOL_SWAP = 2e-5
 
-#: The interface contract (DESIGN.md section 3) and the parameters the scenarios set.
+#: The interface contract (docs/design.md#interface-contract) and the parameters the scenarios set.
 CONTRACT_INPUTS = ["torque_1", "torque_2", "f_brake", "gradient", "curve_radius", "rail_condition"]
 CONTRACT_OUTPUTS = ["v", "x", "a", "omega_w", "omega_m", "slip", "slip_norm", "mu", "f_adhesion",
                     "f_resistance", "f_roll", "f_aero", "f_grad", "f_curve", "f_traction"]
@@ -67,7 +67,7 @@ def lambda_star(a1, a2, a3):
 
 
 def resistance(V, grad_permille=0.0, R=0.0, v_stiction=0.01):
-    """Eq 2 with Eq 6 to 9 and DESIGN decisions 5 to 7 -> (f_roll, f_aero, f_grad, f_curve)."""
+    """Eq 2 with Eq 6 to 9 and docs/design.md, decisions 5 to 7 -> (f_roll, f_aero, f_grad, f_curve)."""
     s = math.tanh(V / v_stiction)
     f_curve = 0.0
     if R > 0:

@@ -36,7 +36,7 @@ GAMMA1, GAMMA2, ALPHA, BETA = 400.0, 80.0, 0.6, 0.2
 JM = 0.5 * MR * RR**2 * L_SETS
 JEQV = JM + JG + (JW + JBR + JX) / NG**2
 M_STC = MPASS + MVB + N_WS * M_BOGIE * (2 * MW + MX + MBR) + 3 * MB + (MR + MG) * L_SETS
-# No-slip limit of the two-DOF model (DESIGN decision 2): (m_stc + Jeqv*ng^2/r0^2)*a = Te*ng/r0 - F
+# No-slip limit of the two-DOF model (docs/design.md, decision 2): (m_stc + Jeqv*ng^2/r0^2)*a = Te*ng/r0 - F
 M_LOOP = M_STC + JEQV * NG**2 / R0**2
 F_NORMAL = L_SETS / (N_WS * M_BOGIE) * M_STC * G  # decision 1
 
@@ -139,7 +139,7 @@ def test_lambda_opt_eq20(fmu, cond, variant):
     c.step(1e-3)
     assert c.get("lambda_opt") == pytest.approx(lam, rel=1e-12)
     assert c.get("mu_opt") == pytest.approx(mu_burckhardt(a1, a2, a3, lam), rel=1e-12)
-    # the numbers of DESIGN decision 4
+    # the numbers of docs/design.md, decision 4
     assert lam == pytest.approx(1.18 if variant == 0 else 0.0118, rel=0.01)
     c.close()
 

@@ -245,7 +245,7 @@ def test_lambda_opt_and_mu_opt_eq20(run, rail):
     r = run(rail_condition=rail)
     assert r["lambda_opt"] == pytest.approx(lam, rel=1e-12)
     assert r["mu_opt"] == pytest.approx(mu_star, rel=1e-12)
-    # DESIGN decision 4: about 1.18 for all three, peaks 0.279, 0.0975, 0.0279
+    # docs/design.md, decision 4: about 1.18 for all three, peaks 0.279, 0.0975, 0.0279
     assert lam == pytest.approx(1.18, abs=0.02)
     assert mu_star == pytest.approx({0: 0.279, 1: 0.0975, 2: 0.0279}[rail], rel=5e-3)
     pu = run(rail_condition=rail, adhesion_variant=1)

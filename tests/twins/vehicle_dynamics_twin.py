@@ -3,7 +3,7 @@ Co-Simulation): a stand-in for a vendor's FMU from another toolchain (issue 4 it
 
 It shares nothing with the C sources: the equations, Table 1 values and model options
 are written out again here from the paper (Uyulan et al. 2017, Eq 1 to 12, Eq 20,
-Table 1) and DESIGN.md section 4, with the same variable names, start values and
+Table 1) and the model decisions of docs/design.md, with the same variable names, start values and
 defaults as the C model, and the same integrator: fixed-step Dormand-Prince 5(4)
 (ode5), each communication step split into equal sub-steps no longer than
 ``solver_step`` (default 2.5e-4 s, as the C model).
@@ -31,7 +31,7 @@ TABLE1 = dict(
     a1_low=0.0405, a2_low=2.0147, a3_low=0.0075,
     curve_radius_switch=350.0, Cr1_large=650.0, Cr2_large=55.0, Cr1_small=500.0, Cr2_small=30.0,
 )
-PER_UNIT_SCALE = 100.0  # DESIGN decision 4: per-unit variant, alpha2 and alpha3 times 100
+PER_UNIT_SCALE = 100.0  # docs/design.md, decision 4: per-unit variant, alpha2 and alpha3 times 100
 
 # Dormand & Prince (1980), 5th-order weights (Simulink's ode5).
 C2, C3, C4, C5 = 1.0 / 5, 3.0 / 10, 4.0 / 5, 8.0 / 9
@@ -247,7 +247,7 @@ class VehicleDynamics(Fmi2Slave):
 
     def _rhs(self, V, w):
         """Derivatives of the 10 states (they depend on v and omega_w only) and the
-        algebraic quantities, Eq 1 to 12 and DESIGN decisions 1 to 7."""
+        algebraic quantities, Eq 1 to 12 and docs/design.md, decisions 1 to 7."""
         Te = self.torque_1 + self.torque_2
         r0, ng = self.r0, self.ng
         omega_m = ng * w
