@@ -3,7 +3,7 @@
 :func:`build_system` reads every FMU's modelDescription.xml and checks the scenario
 against it before anything runs: FMI version and usable interface, unknown variables,
 parameters vs start values, output->input direction, inputs fed twice, type and unit
-agreement. Each problem raises :class:`~orchestrator.scenario.ScenarioError` naming the
+agreement. Each problem raises :class:`~orchestrator.errors.ScenarioError` naming the
 file, the JSON path and what is wrong. Unconnected inputs are a warning.
 
 It also derives the Gauss-Seidel stepping order from the connection graph, respecting
