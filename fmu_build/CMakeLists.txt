@@ -35,8 +35,8 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 set(FMU_WARNINGS -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wno-unused-parameter)
 
 set(FRAMEWORK_DIR "${FMUS_SRC}/framework")
-set(FRAMEWORK_COMMON_SOURCES instance.c solver.c variables.c)
-set(FRAMEWORK_HEADERS model.h instance.h)
+set(FRAMEWORK_COMMON_SOURCES api_common.c instance.c solver.c variables.c)
+set(FRAMEWORK_HEADERS model.h instance.h api_common.h)
 # Physics shared by more than one model (e.g. the adhesion curve), header-only.
 set(COMMON_DIR "${FMUS_SRC}/common")
 file(GLOB COMMON_HEADERS "${COMMON_DIR}/*.h")

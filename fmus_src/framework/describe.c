@@ -1,6 +1,7 @@
 /*
- * Writes modelDescription.xml (FMI 2.0) to stdout from the same variable table the
- * FMU binary is compiled from, so the two cannot disagree. Built and run by
+ * Writes modelDescription.xml (FMI 2.0 or FMI 3.0) or the FMI 3.0
+ * buildDescription.xml to stdout from the same variable table the FMU binary is
+ * compiled from, so the two cannot disagree. Built and run on the build machine by
  * fmu_build/CMakeLists.txt; not part of the FMU.
  */
 #include <stdio.h>
@@ -207,6 +208,39 @@ static int is_initial_unknown(int k) {
            ((is_state(k) || derivative_of(k)) && calc);
 }
 
+/* name, valueReference, description, causality, variability and initial of variable
+ * k: the same attributes in FMI 2.0 (on ScalarVariable) and FMI 3.0. */
+static void print_variable_attributes(int k) {
+    const VarInfo *v = &MODEL_VARS[k];
+    printf(" name=\"%s\" valueReference=\"%d\" description=\"", v->name, k);
+    xml_escape(v->description);
+    printf("\" causality=\"%s\" variability=\"%s\"", causality_name(v->causality), variability_name(v->variability));
+    if (v->initial != I_NONE && v->causality != C_INPUT) printf(" initial=\"%s\"", initial_name(v->initial));
+}
+
+/* unit, min, max, start and derivative of variable k (FMI 2.0: on the type element,
+ * FMI 3.0: on the variable); derivative_ref < 0 when k is no derivative. */
+static void print_value_attributes(int k, int derivative_ref) {
+    const VarInfo *v = &MODEL_VARS[k];
+    switch (v->type) {
+    case T_REAL:
+        if (v->unit && *v->unit) printf(" unit=\"%s\"", v->unit);
+        if (isfinite(v->min)) printf(" min=\"%.17g\"", v->min);
+        if (isfinite(v->max)) printf(" max=\"%.17g\"", v->max);
+        if (has_start(v)) printf(" start=\"%.17g\"", v->start);
+        if (derivative_ref >= 0) printf(" derivative=\"%d\"", derivative_ref);
+        break;
+    case T_INTEGER:
+        if (isfinite(v->min)) printf(" min=\"%d\"", (int)v->min);
+        if (isfinite(v->max)) printf(" max=\"%d\"", (int)v->max);
+        if (has_start(v)) printf(" start=\"%d\"", (int)v->start);
+        break;
+    case T_BOOLEAN:
+        if (has_start(v)) printf(" start=\"%s\"", v->start != 0 ? "true" : "false");
+        break;
+    }
+}
+
 static int describe_fmi2(void) {
     int i, k;
     printf("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
@@ -232,33 +266,13 @@ static int describe_fmi2(void) {
 
     printf("  <ModelVariables>\n");
     for (k = 0; k < NUMBER_OF_VARIABLES; k++) {
-        const VarInfo *v = &MODEL_VARS[k];
-        int der = derivative_of(k);
-        printf("    <!-- %d --><ScalarVariable name=\"%s\" valueReference=\"%d\" description=\"", k + 1, v->name, k);
-        xml_escape(v->description);
-        printf("\" causality=\"%s\" variability=\"%s\"", causality_name(v->causality), variability_name(v->variability));
-        if (v->initial != I_NONE && v->causality != C_INPUT) printf(" initial=\"%s\"", initial_name(v->initial));
-        printf(">\n      ");
-        if (v->type == T_REAL) {
-            printf("<Real");
-            if (v->unit && *v->unit) printf(" unit=\"%s\"", v->unit);
-            if (der) printf(" derivative=\"%d\"", der);
-            if (isfinite(v->min)) printf(" min=\"%.17g\"", v->min);
-            if (isfinite(v->max)) printf(" max=\"%.17g\"", v->max);
-            if (has_start(v)) printf(" start=\"%.17g\"", v->start);
-            printf("/>\n");
-        } else if (v->type == T_INTEGER) {
-            printf("<Integer");
-            if (isfinite(v->min)) printf(" min=\"%d\"", (int)v->min);
-            if (isfinite(v->max)) printf(" max=\"%d\"", (int)v->max);
-            if (has_start(v)) printf(" start=\"%d\"", (int)v->start);
-            printf("/>\n");
-        } else {
-            printf("<Boolean");
-            if (has_start(v)) printf(" start=\"%s\"", v->start != 0 ? "true" : "false");
-            printf("/>\n");
-        }
-        printf("    </ScalarVariable>\n");
+        static const char *type_element[] = {"Real", "Integer", "Boolean"};
+        const int der = derivative_of(k);
+        printf("    <!-- %d --><ScalarVariable", k + 1);
+        print_variable_attributes(k);
+        printf(">\n      <%s", type_element[MODEL_VARS[k].type]);
+        print_value_attributes(k, der ? der : -1); /* derivative="...": 1-based index of the state */
+        printf("/>\n    </ScalarVariable>\n");
     }
     printf("  </ModelVariables>\n");
 
@@ -308,26 +322,11 @@ static int describe_fmi3(void) {
 
     printf("  <ModelVariables>\n");
     for (k = 0; k < NUMBER_OF_VARIABLES; k++) {
-        const VarInfo *v = &MODEL_VARS[k];
-        int der = derivative_of(k);
-        static const char *elem[] = {"Float64", "Int32", "Boolean"};
-        printf("    <%s name=\"%s\" valueReference=\"%d\" description=\"", elem[v->type], v->name, k);
-        xml_escape(v->description);
-        printf("\" causality=\"%s\" variability=\"%s\"", causality_name(v->causality), variability_name(v->variability));
-        if (v->initial != I_NONE && v->causality != C_INPUT) printf(" initial=\"%s\"", initial_name(v->initial));
-        if (v->type == T_REAL) {
-            if (v->unit && *v->unit) printf(" unit=\"%s\"", v->unit);
-            if (isfinite(v->min)) printf(" min=\"%.17g\"", v->min);
-            if (isfinite(v->max)) printf(" max=\"%.17g\"", v->max);
-            if (has_start(v)) printf(" start=\"%.17g\"", v->start);
-            if (der) printf(" derivative=\"%d\"", der - 1);
-        } else if (v->type == T_INTEGER) {
-            if (isfinite(v->min)) printf(" min=\"%d\"", (int)v->min);
-            if (isfinite(v->max)) printf(" max=\"%d\"", (int)v->max);
-            if (has_start(v)) printf(" start=\"%d\"", (int)v->start);
-        } else if (has_start(v)) {
-            printf(" start=\"%s\"", v->start != 0 ? "true" : "false");
-        }
+        static const char *type_element[] = {"Float64", "Int32", "Boolean"};
+        const int der = derivative_of(k);
+        printf("    <%s", type_element[MODEL_VARS[k].type]);
+        print_variable_attributes(k);
+        print_value_attributes(k, der ? der - 1 : -1); /* derivative="...": value reference of the state */
         printf("/>\n");
     }
     printf("    <Float64 name=\"time\" valueReference=\"%d\" causality=\"independent\" variability=\"continuous\""

@@ -240,6 +240,9 @@ Status core_exit_initialization(Instance *inst) {
 
 /* Bisection stops when the crossing is bracketed this tightly [s]. */
 #define EVENT_TIME_TOLERANCE 1e-10
+/* A time event less than this from a point [s] is at that point: the round-off of
+ * adding sub-steps up, far below EVENT_TIME_TOLERANCE. */
+#define TIME_EVENT_ROUNDOFF 1e-12
 /* More events than this inside one sub-step (a chattering indicator): the rest of the
  * sub-step is taken whole, with the events at its end. */
 #define MAX_EVENTS_PER_SUBSTEP 16
@@ -266,14 +269,14 @@ static void integrate_from(ModelData *d, const ModelData *from, double t) {
     model_calculate(d);
 }
 
-/* The discrete changes an ME importer makes at an event (fmi2NewDiscreteStates). */
+/* The discrete changes an ME importer makes at an event (NewDiscreteStates / UpdateDiscreteStates). */
 static void apply_event(Instance *inst) {
     ModelData *d = &inst->s.d;
     double z_before[NZ > 0 ? NZ : 1] = {0};
 #if NZ > 0
     model_event_indicators(d, z_before);
 #endif
-    if (d->time >= d->next_event_time - 1e-12) d->next_event_time = INFINITY;
+    if (d->time >= d->next_event_time - TIME_EVENT_ROUNDOFF) d->next_event_time = INFINITY;
     model_event_update(d);
     model_calculate(d);
     store_indicators_at(d, z_before);
@@ -291,7 +294,7 @@ static void substep(Instance *inst, double t1) {
     for (int events = 0; events < MAX_EVENTS_PER_SUBSTEP; events++) {
         const double t0 = d->time;
         const double te = d->next_event_time;
-        const int time_event_inside = te > t0 + 1e-12 && te < t1 - 1e-12;
+        const int time_event_inside = te > t0 + TIME_EVENT_ROUNDOFF && te < t1 - TIME_EVENT_ROUNDOFF;
         const double ts = time_event_inside ? te : t1;
         memcpy(start, d, sizeof *d);
         integrate_from(d, start, ts);
@@ -305,7 +308,7 @@ static void substep(Instance *inst, double t1) {
             }
             integrate_from(d, start, hi);
             apply_event(inst);
-        } else if (time_event_inside || d->time >= d->next_event_time - 1e-12) {
+        } else if (time_event_inside || d->time >= d->next_event_time - TIME_EVENT_ROUNDOFF) {
             apply_event(inst);
         } else {
             store_indicators(d);
@@ -315,7 +318,7 @@ static void substep(Instance *inst, double t1) {
     /* A chattering indicator: finish the sub-step, events at its end. */
     memcpy(start, d, sizeof *d);
     integrate_from(d, start, t1);
-    if (indicators_crossed(d) || d->time >= d->next_event_time - 1e-12) apply_event(inst);
+    if (indicators_crossed(d) || d->time >= d->next_event_time - TIME_EVENT_ROUNDOFF) apply_event(inst);
     else store_indicators(d);
 }
 
@@ -357,7 +360,7 @@ Status core_do_step(Instance *inst, double t, double h) {
 Status core_new_discrete_states(Instance *inst, int *states_changed, int *next_defined, double *next_time) {
     ModelData *d = &inst->s.d;
     core_update(inst);
-    if (d->time >= d->next_event_time - 1e-12) d->next_event_time = INFINITY;
+    if (d->time >= d->next_event_time - TIME_EVENT_ROUNDOFF) d->next_event_time = INFINITY;
     *states_changed = model_event_update(d) ? 1 : 0;
     model_calculate(d);
     store_indicators(d);

@@ -133,7 +133,7 @@ bool model_event_update(ModelData *m);
  * max, causality) are done by the framework already.
  * Called once more with vr == NUMBER_OF_VARIABLES (value unused) when initialization
  * mode ends, to check relations between several parameters that no order of single
- * sets could pass through (fmi2ExitInitializationMode fails with the message). */
+ * sets could pass through (ExitInitializationMode fails with the message). */
 const char *model_validate(const ModelData *m, ValueReference vr, double value, char *msg, size_t n);
 
 /* ---- provided by the framework (solver.c) --------------------------------------- */
