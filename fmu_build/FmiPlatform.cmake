@@ -1,0 +1,51 @@
+# fmi_platform(<fmi2 var> <fmi3 var>): the binaries/ folder names of the target the
+# project is compiled for, as FMI 2.0 names them in its FMU distribution ("win64",
+# "linux64", "darwin64") and FMI 3.0 in its platform tuples ("x86_64-windows"). Derived from the
+# target, not the build machine, so a cross build (fmu_build/mingw-w64-x86_64.cmake)
+# gets its own names. FMI 2.0 names no ARM platform: ARM builds use the FMI 3.0
+# tuple there too (as tools that load FMI 2.0 FMUs on ARM do).
+function(fmi_platform OUT_FMI2 OUT_FMI3)
+  set(_processor "${CMAKE_SYSTEM_PROCESSOR}")
+  if(APPLE AND CMAKE_OSX_ARCHITECTURES)
+    list(LENGTH CMAKE_OSX_ARCHITECTURES _n_arch)
+    if(NOT _n_arch EQUAL 1)
+      message(FATAL_ERROR "FMI platform: universal binaries (CMAKE_OSX_ARCHITECTURES=${CMAKE_OSX_ARCHITECTURES}) "
+                          "are not supported; build once per architecture")
+    endif()
+    set(_processor "${CMAKE_OSX_ARCHITECTURES}")
+  endif()
+  string(TOLOWER "${_processor}" _processor)
+  if(_processor MATCHES "^(x86_64|amd64|x64|em64t)$" AND CMAKE_SIZEOF_VOID_P EQUAL 8)
+    set(_arch x86_64)
+    set(_bits 64)
+  elseif(_processor MATCHES "^(x86_64|amd64|x64|i[3-6]86|x86)$" AND CMAKE_SIZEOF_VOID_P EQUAL 4)
+    set(_arch x86)
+    set(_bits 32)
+  elseif(_processor MATCHES "^(aarch64|arm64)$")
+    set(_arch aarch64)
+    set(_bits "")
+  else()
+    message(FATAL_ERROR "FMI platform: no FMI binaries folder for processor '${CMAKE_SYSTEM_PROCESSOR}'")
+  endif()
+
+  if(CMAKE_SYSTEM_NAME STREQUAL "Windows")
+    set(_fmi2 win)
+    set(_fmi3 windows)
+  elseif(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+    set(_fmi2 linux)
+    set(_fmi3 linux)
+  elseif(CMAKE_SYSTEM_NAME STREQUAL "Darwin")
+    set(_fmi2 darwin)
+    set(_fmi3 darwin)
+    set(_bits 64) # FMI 2.0 has darwin64 only, for Intel and Apple silicon alike
+  else()
+    message(FATAL_ERROR "FMI platform: no FMI binaries folder for system '${CMAKE_SYSTEM_NAME}'")
+  endif()
+
+  if(_bits STREQUAL "")
+    set(${OUT_FMI2} "${_arch}-${_fmi3}" PARENT_SCOPE)
+  else()
+    set(${OUT_FMI2} "${_fmi2}${_bits}" PARENT_SCOPE)
+  endif()
+  set(${OUT_FMI3} "${_arch}-${_fmi3}" PARENT_SCOPE)
+endfunction()
