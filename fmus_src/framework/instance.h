@@ -1,7 +1,8 @@
 /*
  * What the FMI 2.0 and FMI 3.0 API layers (fmi2.c, fmi3.c) share: an instance, its
  * modes, value checks, the Co-Simulation step, events, and FMU state copies.
- * Written once here; each layer only translates its API's types and callbacks.
+ * Written once here, with the API-level helpers in api_common.h; each layer only
+ * translates its API's types and callbacks.
  */
 #ifndef TRACTION_INSTANCE_H
 #define TRACTION_INSTANCE_H
