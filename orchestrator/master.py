@@ -39,6 +39,7 @@ import numpy as np
 import fmpy
 from fmpy import fmi2
 
+from .progress import progress_meter
 from .system import Component, SignalFeed, System, Variable
 
 log = logging.getLogger(__name__)
@@ -821,7 +822,8 @@ class Master:
             n_real = len(self.slots.names["real"])
             real_view = real_buf[:n_real]
             jacobi = sc.method == "jacobi"
-            bar = _progress_bar(n_steps, progress)
+            bar = progress_meter(n_steps, "step", "simulating", progress and n_steps >= 20000,
+                                 time_per_unit_s=h, start_time_s=t0)  # short runs: no display
             bar_every = max(1, n_steps // 200)
             for k in range(n_steps):
                 t = t0 + k * h
@@ -874,13 +876,3 @@ class Master:
                        wall_time_s=_time.perf_counter() - wall0, steps_done=k_done,
                        fmu_step_time_s=fmu_time[0] if timing else None, units=units, descriptions=descriptions)
 
-
-def _progress_bar(n_steps: int, enabled: bool, min_steps: int = 20000):
-    """A tqdm bar for long runs (at least min_steps macro steps)."""
-    if not enabled or n_steps < min_steps:
-        return None
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover
-        return None
-    return tqdm(total=n_steps, unit="step", unit_scale=True, desc="simulating", leave=False)
