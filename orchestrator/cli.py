@@ -3,7 +3,7 @@
     python -m orchestrator run SCENARIO [--out DIR] [--set comp.param=value ...]
                                         [--algorithm jacobi|gauss-seidel] [--step S]
     python -m orchestrator validate SCENARIO
-    python -m orchestrator list
+    python -m orchestrator list [SCENARIO_OR_FMU] [--json] [--brief]
     python -m orchestrator fmus [--copy DIR] [MODEL ...]
     python -m orchestrator export-ssp SCENARIO OUT.ssp [--set ...] [--algorithm ...] [--step S] [--stop T]
 
@@ -36,34 +36,13 @@ def _cmd_fmus(args: argparse.Namespace) -> int:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
-    from fmpy.model_description import read_model_description
+    from .listing import listing, render
 
-    from .scenario import builtin_scenarios, read_json
-
-    print("Built-in scenarios:")
-    for name, path in builtin_scenarios().items():
-        doc = read_json(path)
-        print(f"  {name:<12} {doc.get('description', '').splitlines()[0] if doc.get('description') else ''}")
-    print("\nBuilt-in FMUs:")
-    for m in fmus.MODEL_IDENTIFIERS:
-        try:
-            path = fmus.fmu_path(m)
-        except FileNotFoundError as e:
-            print(f"  {m}: not built ({e})")
-            continue
-        md = read_model_description(str(path), validate=False)
-        print(f"  {m}  ({path})")
-        if args.brief:
-            continue
-        for causality in ("input", "output", "parameter"):
-            vs = [v for v in md.modelVariables if v.causality == causality]
-            if not vs:
-                continue
-            print(f"    {causality}s:")
-            for v in vs:
-                unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
-                start = f" = {v.start}" if v.start is not None and causality == "parameter" else ""
-                print(f"      {v.name:<22} {v.type:<8} [{unit}]{start}  {(v.description or '')[:70]}")
+    data = listing(args.name, brief=args.brief)
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        sys.stdout.write(render(data, brief=args.brief))
     return EXIT_OK
 
 
@@ -139,8 +118,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scenario_options(v)
     v.set_defaults(func=_cmd_validate)
 
-    ls = sub.add_parser("list", help="list the built-in scenarios and FMUs with their variables")
-    ls.add_argument("--brief", action="store_true", help="FMU names only")
+    ls = sub.add_parser("list", help="list the built-in scenarios and FMUs with their variables, "
+                                     "or show one scenario or FMU")
+    ls.add_argument("name", nargs="?", metavar="SCENARIO_OR_FMU",
+                    help="a scenario (built-in name, .json or .ssp) or an FMU (model identifier or .fmu)")
+    ls.add_argument("--brief", action="store_true", help="FMUs without their variables")
+    ls.add_argument("--json", action="store_true", help="print the listing as JSON data")
     ls.set_defaults(func=_cmd_list)
 
     e = sub.add_parser("export-ssp", help="write the scenario's system as a System Structure Package (.ssp)")
