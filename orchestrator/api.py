@@ -10,6 +10,7 @@ import logging
 from pathlib import Path
 
 from .master import Master
+from .report import write_run_report
 from .results import Result, build_dataframe, compute_summary, write_results
 from .scenario import Scenario, load_scenario
 from .system import System, build_system, parameter_values
@@ -66,4 +67,5 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
         if plots and len(df) > 1:
             from .plots import plot_all
             result.files += plot_all(df, Path(out_dir), sc, summary, params)
+        result.files += write_run_report(out_dir, system, data.complete, data.error)
     return result

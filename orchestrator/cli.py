@@ -4,6 +4,7 @@
                                         [--algorithm jacobi|gauss-seidel] [--step S]
     python -m orchestrator validate SCENARIO
     python -m orchestrator list [SCENARIO_OR_FMU] [--json] [--brief]
+    python -m orchestrator report DIR
     python -m orchestrator fmus [--copy DIR] [MODEL ...]
     python -m orchestrator export-ssp SCENARIO OUT.ssp [--set ...] [--algorithm ...] [--step S] [--stop T]
 
@@ -11,6 +12,7 @@ SCENARIO is a built-in scenario name (see ``list``), a path to a scenario JSON, 
 System Structure Package (.ssp, e.g. one written by ``export-ssp``).
 Exit codes: 0 success, 1 the run stopped early (results marked INCOMPLETE),
 2 a bad scenario or command line (nothing written).
+A run with --out writes report.html there too: one self-contained page to share.
 """
 from __future__ import annotations
 
@@ -82,6 +84,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_report(args: argparse.Namespace) -> int:
+    from .report import ReportError, build_report
+
+    try:
+        print(build_report(args.folder))
+    except ReportError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return EXIT_OK
+
+
 def _cmd_export_ssp(args: argparse.Namespace) -> int:
     from .ssp import export_ssp
 
@@ -125,6 +138,10 @@ def build_parser() -> argparse.ArgumentParser:
     ls.add_argument("--brief", action="store_true", help="FMUs without their variables")
     ls.add_argument("--json", action="store_true", help="print the listing as JSON data")
     ls.set_defaults(func=_cmd_list)
+
+    rep = sub.add_parser("report", help="rebuild report.html in a run's results folder from the files there")
+    rep.add_argument("folder", metavar="DIR", help="the results folder of a run (its --out)")
+    rep.set_defaults(func=_cmd_report)
 
     e = sub.add_parser("export-ssp", help="write the scenario's system as a System Structure Package (.ssp)")
     _add_scenario_options(e)

@@ -1,0 +1,24 @@
+"""The report of a run: ``run.json`` (what the run was made of) and ``report.html``
+(one self-contained page with the numbers, the energy balance, the figures and the
+components), both in the results folder.
+
+A study table variant (one row per run of a parameter study, sortable) is not built
+yet; :func:`build_report` takes one run's folder.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..system import System
+from .build import REPORT_NAME, ReportError, build_report
+from .manifest import MANIFEST_NAME, read_manifest, write_manifest
+
+__all__ = ["MANIFEST_NAME", "REPORT_NAME", "ReportError", "build_report", "read_manifest", "write_manifest",
+           "write_run_report"]
+
+
+def write_run_report(out_dir: str | Path, system: System, complete: bool, error: str | None) -> list[Path]:
+    """After a run's results are written: its ``run.json``, then ``report.html`` built
+    from the folder. Returns both paths."""
+    manifest = write_manifest(out_dir, system, complete, error)
+    return [manifest, build_report(out_dir)]

@@ -1,0 +1,360 @@
+"""``report.html``: one self-contained page that shows a run as a person reads it.
+
+It is built from the results folder alone (``summary.json``, ``run.json``, the PNG
+figures), so ``python -m orchestrator report DIR`` can rebuild it at any time. The
+figures are embedded as base64 PNG and the style sheet is inline: the file opens
+without network access and can be sent on its own.
+"""
+from __future__ import annotations
+
+import base64
+import datetime as _datetime
+import io
+import json
+import math
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from jinja2 import Environment, FileSystemLoader, select_autoescape
+
+from ..listing import format_number
+from ..plots import FIGURE_FILES
+from .manifest import read_manifest
+
+REPORT_NAME = "report.html"
+TEMPLATES = Path(__file__).resolve().parent / "templates"
+
+#: the energy chart is drawn this wide (pixels); its height grows with its bars
+ENERGY_CHART_WIDTH_PX = 800
+ENERGY_CHART_DPI = 100
+
+#: what each of the paper's figures shows (Uyulan et al. 2017, Fig 4-18)
+FIGURE_CAPTIONS = {
+    4: "Fig 4: reference and actual vehicle speed over time.",
+    5: "Fig 5: reference, measured (filtered) and actual acceleration over time.",
+    6: "Fig 6: normalised slip ratio over time (Eq 22).",
+    7: "Fig 7: total traction force at the wheels over time.",
+    8: "Fig 8: wheel-rail adhesion force (Eq 11) and total running resistance (Eq 2, 6-9).",
+    9: "Fig 9: armature currents of the motor groups.",
+    10: "Fig 10: excitation (field) currents of the motor groups.",
+    11: "Fig 11: excitation fluxes of the motor groups (saturation, Eq 13/16).",
+    12: "Fig 12: traction force against vehicle speed, with the constant-torque and "
+        "constant-power zones of the traction characteristic.",
+    13: "Fig 13: total maximum traction torque against vehicle speed.",
+    14: "Fig 14: wheel circumferential speed and vehicle speed under slip control.",
+    15: "Fig 15: adhesion coefficient over time across the dry, wet and low-adhesion rail.",
+    16: "Fig 16: control torque of the super-twisting slip controller (Eq 19).",
+    17: "Fig 17: actual slip ratio (Eq 5) and the optimal slip of each rail condition (Eq 20).",
+    18: "Fig 18: the mu-lambda trajectory over the Burckhardt adhesion curves (Eq 12) "
+        "for dry, wet and low adhesion.",
+}
+
+#: the key numbers of summary.json: (key, what it is, unit of the value in summary.json;
+#: "fraction" is shown as percent)
+KEY_NUMBERS = (
+    ("end_time_s", "simulated until", "s"),
+    ("distance_m", "distance travelled", "m"),
+    ("top_speed_m_s", "top speed", "m/s"),
+    ("time_to_standstill_s", "time to standstill", "s"),
+    ("energy_from_line_J", "net energy from the line", "J"),
+    ("energy_returned_to_line_J", "energy returned to the line", "J"),
+    ("energy_at_motor_shafts_vehicle_J", "energy at the motor shafts", "J"),
+    ("energy_losses_J", "losses (electrical and mechanical)", "J"),
+    ("energy_balance_residual_relative", "energy balance residual, of the line energy", "fraction"),
+    ("peak_armature_current_A", "peak armature current", "A"),
+    ("peak_line_current_A", "peak line current", "A"),
+    ("min_v_dc_V", "lowest DC-link voltage", "V"),
+    ("max_v_dc_V", "highest DC-link voltage", "V"),
+    ("algorithm", "master algorithm", ""),
+    ("step_s", "communication step", "s"),
+    ("macro_steps", "communication steps done", ""),
+    ("wall_time_s", "wall-clock time", "s"),
+    ("real_time_factor", "simulated time per wall-clock time", ""),
+)
+
+#: the energy balance (results.energy_summary): sections of (key, what it is).
+#: The mechanical terms count at Ke/Kt on the electrical side (decision 10).
+ENERGY_SECTIONS = (
+    ("From the line (PowerSupply)", (
+        ("energy_from_line_J", "net energy from the line, e_line"),
+        ("energy_drawn_from_line_J", "drawn from the line"),
+        ("energy_returned_to_line_J", "returned to the line (regenerative braking)"),
+    )),
+    ("Electrical side", (
+        ("energy_capacitor_change_J", "change of the filter-capacitor energy"),
+        ("energy_line_inductor_change_J", "change of the line-inductor energy"),
+        ("energy_line_losses_J", "line and charging-resistor losses"),
+        ("energy_brake_resistor_J", "braking resistor"),
+        ("energy_into_motor_groups_J", "into the motor groups (DC link)"),
+        ("energy_armature_losses_J", "armature losses"),
+        ("energy_armature_magnetic_change_J", "change of the armature magnetic energy"),
+        ("energy_motor_shafts_J", "mechanical energy at the motor shafts (MotorGroup)"),
+        ("energy_kt_ke_difference_J", "Kt/Ke difference of the mechanical energy (decision 10)"),
+    )),
+    ("Mechanical side (VehicleDynamics)", (
+        ("energy_at_motor_shafts_vehicle_J", "energy at the motor shafts, e_motor_in"),
+        ("energy_kinetic_change_J", "change of kinetic energy"),
+        ("energy_running_resistance_J", "running resistance (Eq 6, 7, 9)"),
+        ("energy_potential_change_J", "change of potential energy (gradient, Eq 8)"),
+        ("energy_mechanical_brake_J", "mechanical brake"),
+        ("energy_wheel_rail_creep_J", "wheel-rail creep (slip)"),
+        ("energy_drive_friction_J", "drive friction"),
+        ("energy_gear_losses_J", "gear losses"),
+    )),
+    ("Excitation (own source, decision 13)", (
+        ("energy_excitation_source_J", "from the excitation source"),
+        ("energy_excitation_losses_J", "excitation winding losses"),
+    )),
+    ("Balance", (
+        ("energy_balance_residual_J", "residual of the whole balance"),
+    )),
+)
+#: terms that take energy away from the vehicle's motor shafts
+MECHANICAL_SINKS = ("energy_kinetic_change_J", "energy_running_resistance_J", "energy_potential_change_J",
+                    "energy_mechanical_brake_J", "energy_wheel_rail_creep_J", "energy_drive_friction_J",
+                    "energy_gear_losses_J")
+#: SI prefixes for energies and powers shown to people
+PREFIXES = ((1e9, "G"), (1e6, "M"), (1e3, "k"), (1.0, ""))
+
+
+class ReportError(Exception):
+    """A folder the report cannot be built from (names the folder and what is missing)."""
+
+
+@dataclass
+class Quantity:
+    """A number as shown: its text, its unit, and the exact value it came from."""
+
+    text: str
+    unit: str
+    value: Any
+
+    @property
+    def title(self) -> str:
+        return format_number(self.value)
+
+
+def quantity(value: Any, unit: str) -> Quantity:
+    """``11119211.37 J`` -> ``11.1192 MJ``; fractions as percent; others ``%g`` with 6 digits."""
+    if value is None:
+        return Quantity("n/a", "", None)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return Quantity(str(value), unit, value)
+    if isinstance(value, int) and unit in ("", "1"):
+        return Quantity(str(value), "", value)
+    if not math.isfinite(value):
+        return Quantity(str(value), unit, value)
+    if unit == "fraction":
+        return Quantity(f"{100.0 * value:.6g}", "%", value)
+    if unit in ("J", "W"):
+        for factor, prefix in PREFIXES:
+            if abs(value) >= factor or factor == 1.0:
+                return Quantity(f"{value / factor:.6g}", prefix + unit, value)
+    return Quantity(f"{value:.6g}", "" if unit == "1" else unit, value)
+
+
+def png_size(data: bytes) -> tuple[int, int]:
+    """Width and height (pixels) from a PNG's IHDR chunk."""
+    if data[:8] != b"\x89PNG\r\n\x1a\n":
+        raise ValueError("not a PNG")
+    width, height = struct.unpack(">II", data[16:24])
+    return width, height
+
+
+@dataclass
+class Figure:
+    file: str
+    caption: str
+    data_uri: str
+    width: int
+    height: int
+
+
+def embed_png(data: bytes, file: str, caption: str) -> Figure:
+    width, height = png_size(data)
+    return Figure(file, caption, "data:image/png;base64," + base64.b64encode(data).decode("ascii"), width, height)
+
+
+def figures_in(folder: Path) -> list[Figure]:
+    """The run's figures in the paper's order, then any other PNG in the folder."""
+    known = []
+    for number, name in sorted(FIGURE_FILES.items()):
+        for candidate in (name, name.replace(".png", ".INCOMPLETE.png")):
+            if (folder / candidate).is_file():
+                known.append((candidate, FIGURE_CAPTIONS.get(number, candidate)))
+    others = sorted(p.name for p in folder.glob("*.png") if p.name not in {n for n, _ in known})
+    return [embed_png((folder / name).read_bytes(), name, caption)
+            for name, caption in known + [(n, n) for n in others]]
+
+
+def key_number_rows(summary: dict) -> list[dict]:
+    return [{"key": key, "label": label, "quantity": quantity(summary[key], unit)}
+            for key, label, unit in KEY_NUMBERS if summary.get(key) is not None]
+
+
+def slip_rows(summary: dict) -> list[dict]:
+    rows = []
+    for condition, stats in (summary.get("slip_by_rail_condition") or {}).items():
+        rows.append({"condition": condition, **{k: quantity(v, "s" if k == "duration_s" else "")
+                                                for k, v in stats.items()}})
+    return rows
+
+
+def vehicle_side_residual(summary: dict) -> float | None:
+    """Energy at the motor shafts less where the vehicle model says it went (the
+    balance of VehicleDynamics' e_kinetic description); None when a term is missing."""
+    shafts = summary.get("energy_at_motor_shafts_vehicle_J")
+    terms = [summary.get(k) for k in MECHANICAL_SINKS]
+    if shafts is None or any(t is None for t in terms):
+        return None
+    return shafts - sum(terms)
+
+
+def energy_reference(summary: dict) -> tuple[str, float] | None:
+    """The energy the shares are of: the line's, or the motor shafts' without a supply."""
+    for key in ("energy_from_line_J", "energy_at_motor_shafts_vehicle_J"):
+        value = summary.get(key)
+        if value:
+            return key, value
+    return None
+
+
+def energy_sections(summary: dict) -> list[dict]:
+    reference = energy_reference(summary)
+    sections = []
+    for title, rows in ENERGY_SECTIONS:
+        shown = []
+        for key, label in rows:
+            value = summary.get(key)
+            if value is None:
+                continue
+            share = None if reference is None else 100.0 * value / abs(reference[1])
+            shown.append({"key": key, "label": label, "quantity": quantity(value, "J"),
+                          "share": None if share is None else f"{share:.3g} %"})
+        if title == "Balance":
+            residual = vehicle_side_residual(summary)
+            if residual is not None:
+                shafts = summary["energy_at_motor_shafts_vehicle_J"]
+                shown.append({"key": "", "label": "residual of the mechanical side (shafts less its terms)",
+                              "quantity": quantity(residual, "J"),
+                              "share": f"{100.0 * residual / abs(shafts):.3g} % of the shafts'" if shafts else None})
+        if shown:
+            sections.append({"title": title, "rows": shown})
+    return sections
+
+
+def energy_chart(summary: dict) -> Figure | None:
+    """Horizontal bars of the energy terms (MJ): the sources, and where it went."""
+    bars = [(label, summary[key]) for _, rows in ENERGY_SECTIONS for key, label in rows
+            if summary.get(key) is not None and key not in ("energy_balance_residual_J",)]
+    if not bars:
+        return None
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    height_in = 1.2 + 0.32 * len(bars)
+    fig, ax = plt.subplots(figsize=(ENERGY_CHART_WIDTH_PX / ENERGY_CHART_DPI, height_in), layout="constrained")
+    labels = [label for label, _ in bars][::-1]
+    values = [value / 1e6 for _, value in bars][::-1]
+    colours = ["#2a6f97" if v >= 0 else "#c0392b" for v in values]
+    ax.barh(labels, values, color=colours)
+    ax.axvline(0.0, color="black", lw=0.8)
+    ax.set_xlabel("energy over the run [MJ]")
+    ax.tick_params(axis="y", labelsize=8)
+    ax.grid(True, axis="x", alpha=0.3)
+    ax.set_title("Energy balance", fontsize=10)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=ENERGY_CHART_DPI)
+    plt.close(fig)
+    return embed_png(buffer.getvalue(), "energy balance",
+                     "Energy balance: the energy from the line (or at the motor shafts) and where it went, "
+                     "over the run; negative bars give energy back.")
+
+
+def file_size(n_bytes: int) -> str:
+    for factor, prefix in PREFIXES:
+        if n_bytes >= factor:
+            return f"{n_bytes / factor:.3g} {prefix}B"
+    return f"{n_bytes} B"
+
+
+def result_files(folder: Path) -> list[dict]:
+    return [{"name": p.name, "size": file_size(p.stat().st_size)}
+            for p in sorted(folder.iterdir()) if p.is_file() and p.name != REPORT_NAME and not p.name.endswith(".part")]
+
+
+def _read_summary(folder: Path) -> dict:
+    path = folder / "summary.json"
+    if not folder.is_dir():
+        raise ReportError(f"{folder}: no such folder")
+    if not path.is_file():
+        raise ReportError(f"{folder}: no summary.json here; give the results folder of a run "
+                          "(the --out folder of 'python -m orchestrator run')")
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as e:
+        raise ReportError(f"{path}: not readable JSON ({e})") from None
+
+
+def report_context(folder: Path) -> dict[str, Any]:
+    """Everything the template shows, from the results folder."""
+    summary = _read_summary(folder)
+    try:
+        manifest = read_manifest(folder)
+    except json.JSONDecodeError as e:
+        raise ReportError(f"{folder / 'run.json'}: not readable JSON ({e})") from None
+    scenario = (manifest or {}).get("scenario") or {"name": summary.get("scenario", folder.name), "description": ""}
+    components = []
+    for comp in (manifest or {}).get("components", []):
+        changed = [{**item, "value_text": with_unit_text(item["value"], item.get("unit")),
+                    "default_text": with_unit_text(item["default"], item.get("unit"))}
+                   for item in comp.get("changed", [])]
+        components.append({**comp, "changed": changed})
+    return {
+        "title": f"{scenario['name']}: simulation report",
+        "scenario": scenario,
+        "complete": bool(summary.get("complete", True)),
+        "error": summary.get("error"),
+        "key_numbers": key_number_rows(summary),
+        "slip_rows": slip_rows(summary),
+        "energy_sections": energy_sections(summary),
+        "energy_reference": (energy_reference(summary) or (None, None))[0],
+        "energy_missing": summary.get("energy_balance_missing") or [],
+        "energy_chart": energy_chart(summary),
+        "figures": figures_in(folder),
+        "manifest": manifest,
+        "components": components,
+        "connections": (manifest or {}).get("connections", []),
+        "warnings": (manifest or {}).get("warnings", []),
+        "software": (manifest or {}).get("software", {}),
+        "files": result_files(folder),
+        "built_utc": _datetime.datetime.now(_datetime.timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def with_unit_text(value: Any, unit: str | None) -> str:
+    if value is None:
+        return "none"
+    text = format_number(value)
+    return f"{text} {unit}" if unit and unit != "1" else text
+
+
+def _environment() -> Environment:
+    environment = Environment(loader=FileSystemLoader(str(TEMPLATES)), autoescape=select_autoescape(["html", "j2"]),
+                              trim_blocks=True, lstrip_blocks=True)
+    environment.filters["number"] = format_number
+    return environment
+
+
+def build_report(folder: str | Path) -> Path:
+    """Write ``report.html`` into a results folder from the files there; returns its path."""
+    folder = Path(folder)
+    html = _environment().get_template("report.html.j2").render(**report_context(folder))
+    path = folder / REPORT_NAME
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text(html, encoding="utf-8")
+    tmp.replace(path)
+    return path
