@@ -67,5 +67,5 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
         if plots and len(df) > 1:
             from .plots import plot_all
             result.files += plot_all(df, Path(out_dir), sc, summary, params)
-        result.files += write_run_report(out_dir, system, data.complete, data.error)
+        result.files += write_run_report(out_dir, system, result)
     return result

@@ -124,7 +124,7 @@ def test_list_json_gives_the_same_as_data(capsys, monkeypatch):
     assert [f["model_identifier"] for f in overview["fmus"]] == FMU_NAMES
 
 
-def test_a_scenario_file_and_an_fmu_file_can_be_listed_by_path(capsys, monkeypatch, tmp_path):
+def test_a_scenario_file_and_an_fmu_file_can_be_listed_by_path(capsys, monkeypatch):
     path = builtin_scenarios()["paper2"]
     assert "Scenario paper2" in list_output(capsys, monkeypatch, str(path))
     assert "VehicleDynamics (FMI 2.0" in list_output(capsys, monkeypatch, str(fmus.fmu_path("VehicleDynamics")))

@@ -210,3 +210,14 @@ def test_report_of_a_folder_that_is_not_a_run_is_a_clear_error(tmp_path, capsys)
     (tmp_path / "summary.json").write_text("{not json")
     assert main(["report", str(tmp_path)]) == 2
     assert "summary.json: not readable JSON" in capsys.readouterr().err
+
+
+def test_figures_an_earlier_run_left_in_the_folder_are_not_shown(tmp_path):
+    orchestrator.run("paper2", out_dir=tmp_path, stop_time_s=0.5)
+    assert (tmp_path / FIGURE_FILES[18]).is_file()
+    assert any(img.get("data-file") == FIGURE_FILES[18] for img in page_of(tmp_path).images)
+    orchestrator.run("paper2", out_dir=tmp_path, stop_time_s=0.5, plots=False)
+    manifest = json.loads((tmp_path / "run.json").read_text())
+    assert FIGURE_FILES[18] not in manifest["files"]
+    assert {"results.csv", "results.parquet", "summary.json"} <= set(manifest["files"])
+    assert [img.get("data-file") for img in page_of(tmp_path).images] == ["energy balance"]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..results import Result
 from ..system import System
 from .build import REPORT_NAME, ReportError, build_report
 from .manifest import MANIFEST_NAME, read_manifest, write_manifest
@@ -17,8 +18,8 @@ __all__ = ["MANIFEST_NAME", "REPORT_NAME", "ReportError", "build_report", "read_
            "write_run_report"]
 
 
-def write_run_report(out_dir: str | Path, system: System, complete: bool, error: str | None) -> list[Path]:
-    """After a run's results are written: its ``run.json``, then ``report.html`` built
-    from the folder. Returns both paths."""
-    manifest = write_manifest(out_dir, system, complete, error)
+def write_run_report(out_dir: str | Path, system: System, result: Result) -> list[Path]:
+    """After a run's results are written (``result.files``): its ``run.json``, then
+    ``report.html`` built from the folder. Returns both paths."""
+    manifest = write_manifest(out_dir, system, result.complete, result.error, [p.name for p in result.files])
     return [manifest, build_report(out_dir)]

@@ -21,7 +21,7 @@ from jinja2 import Environment, FileSystemLoader, select_autoescape
 
 from ..listing import format_number
 from ..plots import FIGURE_FILES
-from .manifest import read_manifest
+from .manifest import MANIFEST_NAME, read_manifest
 
 REPORT_NAME = "report.html"
 TEMPLATES = Path(__file__).resolve().parent / "templates"
@@ -177,14 +177,19 @@ def embed_png(data: bytes, file: str, caption: str) -> Figure:
     return Figure(file, caption, "data:image/png;base64," + base64.b64encode(data).decode("ascii"), width, height)
 
 
-def figures_in(folder: Path) -> list[Figure]:
-    """The run's figures in the paper's order, then any other PNG in the folder."""
+def figures_in(folder: Path, run_files: list[str] | None = None) -> list[Figure]:
+    """The run's figures in the paper's order, then any other PNG of it. With
+    ``run_files`` (from run.json) only those: a figure an earlier run left in the
+    folder is not shown as this run's."""
+    def of_this_run(name: str) -> bool:
+        return (folder / name).is_file() and (run_files is None or name in run_files)
+
     known = []
     for number, name in sorted(FIGURE_FILES.items()):
         for candidate in (name, name.replace(".png", ".INCOMPLETE.png")):
-            if (folder / candidate).is_file():
+            if of_this_run(candidate):
                 known.append((candidate, FIGURE_CAPTIONS.get(number, candidate)))
-    others = sorted(p.name for p in folder.glob("*.png") if p.name not in {n for n, _ in known})
+    others = sorted(p.name for p in folder.glob("*.png") if p.name not in {n for n, _ in known} and of_this_run(p.name))
     return [embed_png((folder / name).read_bytes(), name, caption)
             for name, caption in known + [(n, n) for n in others]]
 
@@ -251,12 +256,12 @@ def energy_chart(summary: dict) -> Figure | None:
             if summary.get(key) is not None and key not in ("energy_balance_residual_J",)]
     if not bars:
         return None
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # a Figure of its own, not pyplot: no global backend switch inside a notebook
+    from matplotlib.figure import Figure as MatplotlibFigure
 
     height_in = 1.2 + 0.32 * len(bars)
-    fig, ax = plt.subplots(figsize=(ENERGY_CHART_WIDTH_PX / ENERGY_CHART_DPI, height_in), layout="constrained")
+    fig = MatplotlibFigure(figsize=(ENERGY_CHART_WIDTH_PX / ENERGY_CHART_DPI, height_in), layout="constrained")
+    ax = fig.subplots()
     labels = [label for label, _ in bars][::-1]
     values = [value / 1e6 for _, value in bars][::-1]
     colours = ["#2a6f97" if v >= 0 else "#c0392b" for v in values]
@@ -268,7 +273,6 @@ def energy_chart(summary: dict) -> Figure | None:
     ax.set_title("Energy balance", fontsize=10)
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=ENERGY_CHART_DPI)
-    plt.close(fig)
     return embed_png(buffer.getvalue(), "energy balance",
                      "Energy balance: the energy from the line (or at the motor shafts) and where it went, "
                      "over the run; negative bars give energy back.")
@@ -281,9 +285,12 @@ def file_size(n_bytes: int) -> str:
     return f"{n_bytes} B"
 
 
-def result_files(folder: Path) -> list[dict]:
-    return [{"name": p.name, "size": file_size(p.stat().st_size)}
-            for p in sorted(folder.iterdir()) if p.is_file() and p.name != REPORT_NAME and not p.name.endswith(".part")]
+def result_files(folder: Path, run_files: list[str] | None = None) -> list[dict]:
+    """The files of the run (those run.json names, and itself), or of the folder."""
+    names = sorted(set(run_files) | {MANIFEST_NAME}) if run_files is not None else sorted(
+        p.name for p in folder.iterdir() if p.name != REPORT_NAME and not p.name.endswith(".part"))
+    return [{"name": name, "size": file_size((folder / name).stat().st_size)}
+            for name in names if (folder / name).is_file()]
 
 
 def _read_summary(folder: Path) -> dict:
@@ -324,13 +331,13 @@ def report_context(folder: Path) -> dict[str, Any]:
         "energy_reference": (energy_reference(summary) or (None, None))[0],
         "energy_missing": summary.get("energy_balance_missing") or [],
         "energy_chart": energy_chart(summary),
-        "figures": figures_in(folder),
+        "figures": figures_in(folder, (manifest or {}).get("files")),
         "manifest": manifest,
         "components": components,
         "connections": (manifest or {}).get("connections", []),
         "warnings": (manifest or {}).get("warnings", []),
         "software": (manifest or {}).get("software", {}),
-        "files": result_files(folder),
+        "files": result_files(folder, (manifest or {}).get("files")),
         "built_utc": _datetime.datetime.now(_datetime.timezone.utc).isoformat(timespec="seconds"),
     }
 

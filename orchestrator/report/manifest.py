@@ -4,8 +4,8 @@ The results folder holds the numbers; this manifest holds what is needed to say 
 they came from and to rebuild the report from the folder alone: the scenario (name,
 description, file, times, master settings), each component's FMU file (model
 identifier, FMI version, GUID or instantiation token, SHA-256), the parameters and start
-values that differ from the FMU's defaults, the warnings of the checks, and the
-versions of the software that ran it.
+values that differ from the FMU's defaults, the warnings of the checks, the versions
+of the software that ran it, and the names of the files the run wrote.
 """
 from __future__ import annotations
 
@@ -100,7 +100,8 @@ def software_versions() -> dict[str, str]:
     return versions
 
 
-def build_manifest(system: System, complete: bool, error: str | None) -> dict[str, Any]:
+def build_manifest(system: System, complete: bool, error: str | None,
+                   files: list[str] | None = None) -> dict[str, Any]:
     sc = system.scenario
     return {
         "scenario": {
@@ -115,14 +116,17 @@ def build_manifest(system: System, complete: bool, error: str | None) -> dict[st
         "connections": [f"{c.source.ref} -> {c.target.ref}" for c in system.connections],
         "warnings": list(system.warnings),
         "software": software_versions(),
+        # the files this run wrote: figures left in the folder by an earlier run are not its own
+        "files": sorted(files or []),
     }
 
 
-def write_manifest(out_dir: str | Path, system: System, complete: bool, error: str | None) -> Path:
+def write_manifest(out_dir: str | Path, system: System, complete: bool, error: str | None,
+                   files: list[str] | None = None) -> Path:
     """Write ``run.json`` into the results folder; returns its path."""
     path = Path(out_dir) / MANIFEST_NAME
     tmp = path.with_name(path.name + ".part")
-    tmp.write_text(json.dumps(build_manifest(system, complete, error), indent=2) + "\n", encoding="utf-8")
+    tmp.write_text(json.dumps(build_manifest(system, complete, error, files), indent=2) + "\n", encoding="utf-8")
     tmp.replace(path)
     return path
 
