@@ -75,7 +75,8 @@ KEY_NUMBERS = (
 )
 
 #: the energy balance (results.energy_summary): sections of (key, what it is).
-#: The mechanical terms count at Ke/Kt on the electrical side (decision 10).
+#: The mechanical terms count at Ke/Kt on the electrical side (docs/design.md, decision 10);
+#: the excitation has its own ideal source (docs/design.md, decision 13).
 ENERGY_SECTIONS = (
     ("From the line (PowerSupply)", (
         ("energy_from_line_J", "net energy from the line, e_line"),
@@ -91,7 +92,7 @@ ENERGY_SECTIONS = (
         ("energy_armature_losses_J", "armature losses"),
         ("energy_armature_magnetic_change_J", "change of the armature magnetic energy"),
         ("energy_motor_shafts_J", "mechanical energy at the motor shafts (MotorGroup)"),
-        ("energy_kt_ke_difference_J", "Kt/Ke difference of the mechanical energy (decision 10)"),
+        ("energy_kt_ke_difference_J", "difference of the motor constants Kt and Ke on the mechanical energy"),
     )),
     ("Mechanical side (VehicleDynamics)", (
         ("energy_at_motor_shafts_vehicle_J", "energy at the motor shafts, e_motor_in"),
@@ -103,7 +104,7 @@ ENERGY_SECTIONS = (
         ("energy_drive_friction_J", "drive friction"),
         ("energy_gear_losses_J", "gear losses"),
     )),
-    ("Excitation (own source, decision 13)", (
+    ("Excitation (fed by its own source, not the line)", (
         ("energy_excitation_source_J", "from the excitation source"),
         ("energy_excitation_losses_J", "excitation winding losses"),
     )),
