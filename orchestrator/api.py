@@ -12,6 +12,7 @@ import logging
 from pathlib import Path
 
 from .master import Master
+from .report import write_run_report
 from .results import Result, build_dataframe, run_summary, write_results
 from .scenario import Scenario, load_scenario, resolve_scenario_path, scenario_from_document
 from .ssp.reader import load_ssp
@@ -81,6 +82,7 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
         if plots and len(df) > 1:
             from .traction.figures import plot_all  # matplotlib only when drawing
             result.files += plot_all(df, Path(out_dir), sc, summary, params)
+        result.files += write_run_report(out_dir, system, result)
     return result
 
 

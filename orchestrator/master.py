@@ -40,6 +40,7 @@ from .adapters import FmuFactory, Instance, InstanceFactory
 from .errors import SimulationError
 from .exchange import BUFFER_DTYPES, ExchangeLayout, build_layout
 from .modeldesc import EXCHANGEABLE_KINDS
+from .progress import progress_meter
 from .results import RunData
 from .signals import SignalWriter, signal_writers, write_signals
 from .system import System
@@ -295,7 +296,9 @@ class Master:
     def _step_all(stepping: Stepping, engine: Engine, progress: bool) -> None:
         """All base steps, in chunks of 1/200 of the run when a progress bar is shown."""
         n_steps = stepping.n_steps
-        bar = _progress_bar(n_steps, progress)
+        # short runs (under 20 000 steps) show no display
+        bar = progress_meter(n_steps, "step", "simulating", time_per_unit_s=stepping.step_s,
+                             start_time_s=stepping.start_s) if progress and n_steps >= 20000 else None
         chunk = max(1, n_steps // 200) if bar is not None else n_steps
         try:
             for k in range(0, n_steps, chunk):
@@ -324,14 +327,3 @@ class Master:
                        steps_done=stepping.k_done if stepping is not None else 0,
                        fmu_step_time_s=fmu_time[0] if fmu_time is not None else None,
                        units=units, descriptions=descriptions)
-
-
-def _progress_bar(n_steps: int, enabled: bool, min_steps: int = 20000):
-    """A tqdm bar for long runs (at least min_steps macro steps)."""
-    if not enabled or n_steps < min_steps:
-        return None
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover
-        return None
-    return tqdm(total=n_steps, unit="step", unit_scale=True, desc="simulating", leave=False)

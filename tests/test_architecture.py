@@ -23,13 +23,14 @@ PACKAGE = ROOT / "orchestrator"
 LAYERS = [
     ["errors", "fmus", "modeldesc"],                 # leaves
     ["scenario", "results", "progress"],             # JSON -> Scenario; generic results
-    ["system", "traction."],                         # build + check; railway KPIs and figures
+    ["system", "traction.", "listing"],              # build + check; railway KPIs and figures; listings
     ["exchange"],                                    # buffer layout of a built system
     ["signals", "ssp."],                             # signal tables; SSP reader and writer
     ["adapters."],                                   # FMI adapters behind one protocol
     ["master"],                                      # initialize and step
+    ["report."],                                     # the HTML report of a run's folder
     ["api"],                                         # ties everything together
-    ["cli", "study.", "report."],                    # layers over the API
+    ["cli", "study."],                               # layers over the API
     ["", "__main__"],                                # the package itself, python -m
 ]
 
