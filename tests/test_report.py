@@ -17,7 +17,7 @@ import orchestrator
 from orchestrator.cli import main
 from orchestrator.fmus import fmu_path
 from orchestrator.report.build import ENERGY_CHART_WIDTH_PX, FIGURE_CAPTIONS, png_size
-from orchestrator.plots import FIGURE_FILES
+from orchestrator.traction.figures import FIGURE_FILES
 from report_page import ReportPage, shown_value
 
 
