@@ -1,0 +1,48 @@
+"""``orchestrator.study``: run a study and return its table.
+
+>>> from orchestrator import study
+>>> table = study("line_energy", out_dir="results/line_energy")   # doctest: +SKIP
+>>> table[["value(line_voltage)", "motor_1.Rq", "energy_from_line_J"]]  # doctest: +SKIP
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+
+from .execute import execute
+from .runs import build_tasks
+from .samples import design_points
+from .spec import load_study
+from .table import build_table, write_table
+
+
+def study(study: str | Path | dict, out_dir: str | Path | None = None, client=None,
+          workers: int | None = None, scheduler: str | None = None, progress: bool = True,
+          plots: bool = True) -> pd.DataFrame:
+    """Run a study (a built-in name such as ``"line_energy"``, a path, or a dict) and
+    return its table, one row per run (also written to ``out_dir`` as study.parquet
+    and study.csv, with the plots under ``plots/`` and a folder per run under ``runs/``).
+
+    Where the runs execute: on ``client`` (a ``distributed.Client`` you already
+    have), else on the Dask scheduler at ``scheduler`` (``"tcp://host:8786"``), else
+    on an embedded ``LocalCluster`` of ``workers`` processes (default: one per core);
+    ``workers=0`` runs them one after the other in this process, without Dask.
+
+    The study is checked completely first: a bad one raises ScenarioError and writes
+    nothing. Runs already complete in ``out_dir`` (same resolved scenario) are not
+    run again, so an interrupted study resumes where it stopped.
+    """
+    spec = load_study(study)
+    out = Path(out_dir) if out_dir is not None else Path("results") / spec.path.stem
+    tasks = build_tasks(spec, design_points(spec), out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "study.json").write_text(json.dumps(spec.raw, indent=2) + "\n", encoding="utf-8")
+    rows = execute(tasks, workers=workers, scheduler=scheduler, client=client, progress=progress, title=spec.name)
+    table = build_table(spec, rows)
+    write_table(table, out)
+    if plots:
+        from .plots import plot_study  # matplotlib only when drawing
+        plot_study(spec, table, out)
+    return table

@@ -1,0 +1,134 @@
+"""Plots of a study, chosen by its shape (PNG files under ``plots/``).
+
+- a random block: a histogram per KPI (one per combination of the other varied
+  quantities, overlaid) and a scatter matrix of the sampled quantities and the KPIs;
+- otherwise, a KPI against the first varied quantity, one line per value of the
+  second (further quantities each get their own line too);
+- a 2-D design (two axes: grid quantities, a paired block counting as one): also a
+  heat map per KPI.
+
+Only completed runs are drawn.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from pandas.plotting import scatter_matrix  # noqa: E402
+
+from .samples import dimensions  # noqa: E402
+from .spec import Study  # noqa: E402
+
+#: Most lines or overlaid histograms drawn in one figure; more would be unreadable.
+MAX_SERIES = 12
+
+
+def _file_name(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("_")
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _groups(table: pd.DataFrame, by: list[str]):
+    """(label, rows) per combination of the ``by`` columns (one group if none)."""
+    if not by:
+        return [("", table)]
+    groups = list(table.groupby(by, sort=True))[:MAX_SERIES]
+    return [(", ".join(f"{b} = {v}" for b, v in zip(by, key if isinstance(key, tuple) else (key,))), rows)
+            for key, rows in groups]
+
+
+def kpi_lines(study: Study, table: pd.DataFrame, kpi: str, axes: list[str], out: Path) -> Path:
+    x, rest = axes[0], axes[1:]
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for label, rows in _groups(table, rest):
+        rows = rows.sort_values(x)
+        ax.plot(rows[x].astype(str) if rows[x].dtype == object else rows[x], rows[kpi], "o-", label=label or None)
+    ax.set_xlabel(x)
+    ax.set_ylabel(kpi)
+    ax.set_title(f"{study.name}: {kpi}")
+    ax.grid(True, alpha=0.3)
+    if rest:
+        ax.legend(fontsize=8)
+    return _save(fig, out / f"lines_{_file_name(kpi)}.png")
+
+
+def kpi_heat_map(study: Study, table: pd.DataFrame, kpi: str, axes: list[str], out: Path) -> Path:
+    x, y = axes
+    grid = table.pivot_table(index=y, columns=x, values=kpi, aggfunc="mean")
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    image = ax.imshow(grid.to_numpy(dtype=float), origin="lower", aspect="auto", cmap="viridis")
+    ax.set_xticks(range(len(grid.columns)), [f"{v:.4g}" if isinstance(v, float) else str(v) for v in grid.columns])
+    ax.set_yticks(range(len(grid.index)), [f"{v:.4g}" if isinstance(v, float) else str(v) for v in grid.index])
+    values = grid.to_numpy(dtype=float)
+    for (i, j), value in np.ndenumerate(values):
+        if np.isfinite(value):
+            ax.text(j, i, f"{value:.4g}", ha="center", va="center", fontsize=7, color="w")
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.set_title(f"{study.name}: {kpi}")
+    fig.colorbar(image, ax=ax, label=kpi)
+    return _save(fig, out / f"heatmap_{_file_name(kpi)}.png")
+
+
+def kpi_histogram(study: Study, table: pd.DataFrame, kpi: str, by: list[str], out: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    finite = table[kpi][np.isfinite(table[kpi])]
+    bins = np.histogram_bin_edges(finite, bins="auto") if len(finite) else 10
+    for label, rows in _groups(table, by):
+        ax.hist(rows[kpi].dropna(), bins=bins, alpha=0.55, label=label or None)
+    ax.set_xlabel(kpi)
+    ax.set_ylabel("runs")
+    ax.set_title(f"{study.name}: {kpi} over {len(table)} runs")
+    if by:
+        ax.legend(fontsize=8)
+    return _save(fig, out / f"histogram_{_file_name(kpi)}.png")
+
+
+def sample_scatter_matrix(study: Study, table: pd.DataFrame, columns: list[str], by: list[str], out: Path) -> Path:
+    colours = None
+    if by:
+        keys = table[by].astype(str).agg(", ".join, axis=1)
+        palette = {k: plt.cm.tab10(i % 10) for i, k in enumerate(sorted(keys.unique()))}
+        colours = keys.map(palette).tolist()
+    size = 2.2 * len(columns)
+    fig, ax = plt.subplots(figsize=(size, size))
+    axes = scatter_matrix(table[columns].astype(float), ax=ax, c=colours, diagonal="hist", alpha=0.8, s=14)
+    for a in axes.ravel():
+        a.xaxis.label.set_fontsize(7)
+        a.yaxis.label.set_fontsize(7)
+    fig.suptitle(f"{study.name}: samples and KPIs" + (f" (colour: {', '.join(by)})" if by else ""))
+    return _save(fig, out / "scatter_matrix.png")
+
+
+def plot_study(study: Study, table: pd.DataFrame, out_dir: Path) -> list[Path]:
+    done = table[table["status"] == "ok"]
+    if done.empty:
+        return []
+    out = out_dir / "plots"
+    out.mkdir(parents=True, exist_ok=True)
+    kpis = [kpi.name for kpi in study.kpis]
+    axes = dimensions(study)
+    files = []
+    if study.random:
+        sampled = list(study.random["quantities"])
+        for kpi in kpis:
+            files.append(kpi_histogram(study, done, kpi, axes, out))
+        files.append(sample_scatter_matrix(study, done, sampled + kpis, axes, out))
+        return files
+    for kpi in kpis:
+        files.append(kpi_lines(study, done, kpi, axes, out))
+        if len(axes) == 2:
+            files.append(kpi_heat_map(study, done, kpi, axes, out))
+    return files
