@@ -6,11 +6,13 @@
     python -m orchestrator list
     python -m orchestrator fmus [--copy DIR] [MODEL ...]
     python -m orchestrator export-ssp SCENARIO OUT.ssp [--set ...] [--algorithm ...] [--step S] [--stop T]
+    python -m orchestrator study STUDY [--out DIR] [--workers N] [--scheduler ADDRESS]
 
 SCENARIO is a built-in scenario name (see ``list``), a path to a scenario JSON, or a
 System Structure Package (.ssp, e.g. one written by ``export-ssp``).
-Exit codes: 0 success, 1 the run stopped early (results marked INCOMPLETE),
-2 a bad scenario or command line (nothing written).
+Exit codes: 0 success, 1 the run stopped early (results marked INCOMPLETE) or some
+runs of a study failed (rows with their error), 2 a bad scenario, study or command
+line (nothing written).
 """
 from __future__ import annotations
 
@@ -112,6 +114,28 @@ def _cmd_export_ssp(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_study(args: argparse.Namespace) -> int:
+    from .studies import study
+
+    if args.scheduler and args.workers is not None:
+        print("error: --workers and --scheduler exclude each other (the scheduler's workers run the study)",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.workers is not None and args.workers < 0:
+        print(f"error: --workers {args.workers}: expected 0 (sequential) or a number of worker processes",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    table = study(args.study, out_dir=args.out, workers=args.workers, scheduler=args.scheduler,
+                  progress=not args.quiet, plots=not args.no_plots)
+    failed = table[table["status"] != "ok"]
+    for run, row in failed.iterrows():
+        print(f"run {run} failed: {row['error']}", file=sys.stderr)
+    if not args.quiet:
+        print(f"{len(table) - len(failed)} of {len(table)} runs complete; results in "
+              f"{args.out or Path('results') / Path(args.study).stem}/")
+    return EXIT_OK if failed.empty else EXIT_RUN_FAILED
+
+
 def _add_scenario_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="built-in scenario name (paper1, realistic1, paper2), or path to a "
                                     "scenario JSON or an .ssp")
@@ -148,6 +172,19 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("out_ssp", metavar="OUT.ssp", help="the .ssp file to write")
     e.add_argument("--stop", type=float, metavar="T", help="stop time [s] of the exported experiment")
     e.set_defaults(func=_cmd_export_ssp)
+
+    st = sub.add_parser("study", help="run a parameter study or Monte-Carlo study (on Dask), resumable")
+    st.add_argument("study", help="built-in study name (line_energy, slip_gains_monte_carlo) or path to a study JSON")
+    st.add_argument("--out", metavar="DIR", help="output folder (default: results/<study>); re-running into "
+                                                 "the same folder runs only the runs not yet complete")
+    st.add_argument("--workers", type=int, metavar="N",
+                    help="worker processes of the embedded Dask cluster (default: one per core); 0 runs "
+                         "sequentially in this process, without Dask")
+    st.add_argument("--scheduler", metavar="ADDRESS",
+                    help="run on an existing Dask scheduler (e.g. tcp://10.0.0.5:8786) instead")
+    st.add_argument("--no-plots", action="store_true", help="do not draw the PNG figures")
+    st.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary print")
+    st.set_defaults(func=_cmd_study)
 
     f = sub.add_parser("fmus", help="print the paths of the built-in FMUs, or copy them")
     f.add_argument("--copy", metavar="DIR", help="copy the .fmu files into DIR")

@@ -103,8 +103,9 @@ def sample_scatter_matrix(study: Study, table: pd.DataFrame, columns: list[str],
         palette = {k: plt.cm.tab10(i % 10) for i, k in enumerate(sorted(keys.unique()))}
         colours = keys.map(palette).tolist()
     size = 2.2 * len(columns)
-    fig, ax = plt.subplots(figsize=(size, size))
-    axes = scatter_matrix(table[columns].astype(float), ax=ax, c=colours, diagonal="hist", alpha=0.8, s=14)
+    axes = scatter_matrix(table[columns].astype(float), figsize=(size, size), c=colours, diagonal="hist",
+                          alpha=0.8, s=14)
+    fig = axes[0, 0].figure
     for a in axes.ravel():
         a.xaxis.label.set_fontsize(7)
         a.yaxis.label.set_fontsize(7)
