@@ -125,6 +125,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
         print(f"error: --workers {args.workers}: expected 0 (sequential) or a number of worker processes",
               file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.verbose == 0:  # Dask's scheduler and nannies log every start and stop at INFO
+        logging.getLogger("distributed").setLevel(logging.WARNING)
     table = study(args.study, out_dir=args.out, workers=args.workers, scheduler=args.scheduler,
                   progress=not args.quiet, plots=not args.no_plots)
     failed = table[table["status"] != "ok"]
