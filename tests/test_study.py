@@ -245,6 +245,42 @@ def test_a_worker_killed_mid_study_loses_no_run(tmp_path):
     assert len(list((out / "runs").glob("*/row.json"))) == 8
 
 
+def _crash_on_run_plugin(run_index: int):
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class CrashOnRun(WorkerPlugin):
+        """Worker plugin: the worker process dies (as by an FMU crashing it) whenever it
+        starts the Dask task of the given run, on every attempt."""
+
+        name = "crash-on-run"
+
+        def __init__(self, run_index: int):
+            self.prefix = f"run-{run_index:05d}-"
+
+        def transition(self, key, start, finish, **kwargs):
+            if finish == "executing" and str(key).startswith(self.prefix):
+                os._exit(3)
+
+    return CrashOnRun(run_index)
+
+
+def test_a_run_that_kills_every_worker_it_meets_is_retried_then_recorded_as_failed(tmp_path):
+    import dask
+    from distributed import Client, LocalCluster
+
+    spec = {**SMALL, "vary": {"grid": {"controller.gamma1": [300, 400, 500]}}}
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
+            LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        client.register_plugin(_crash_on_run_plugin(1))
+        table = study(spec, out_dir=tmp_path / "out", client=client, progress=False, plots=False)
+    assert list(table["status"]) == ["ok", "failed", "ok"]
+    assert table.loc[1, "error"].startswith("worker died: KilledWorker")
+    assert table.loc[1, KPIS].isna().all()
+    # the dead run left no row.json, so a resumed study tries it again
+    assert not (tmp_path / "out" / "runs" / table.loc[1, "run_id"][:16] / "row.json").exists()
+
+
 def test_an_interrupted_study_resumes_running_only_the_missing_runs(tmp_path, capsys):
     spec_path = tmp_path / "resume.json"
     spec_path.write_text(json.dumps({**SMALL, "vary": {"grid": {"controller.gamma1": [200 + 25 * i for i in range(12)]}}}))
