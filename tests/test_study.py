@@ -83,6 +83,13 @@ def test_the_runs_are_the_product_of_the_blocks():
     assert points[0]["rail_conditions"] == "dry" and points[-1]["rail_conditions"] == "low"
     # random is the fastest-varying block, and its draws repeat under every grid/paired point
     assert points[0]["controller.gamma2"] == points[4]["controller.gamma2"]
+    # several paired groups: each is one axis, crossed with the others
+    two = load_study({**SMALL, "vary": {"paired": [
+        {"vehicle.v": [10.5, 11.0, 11.5], "vehicle.omega_w": [50.0, 52.0, 54.0]},
+        {"controller.gamma1": [300, 400], "controller.gamma2": [60, 80]}]}})
+    assert [(p["vehicle.v"], p["vehicle.omega_w"], p["controller.gamma1"], p["controller.gamma2"])
+            for p in design_points(two)] == [(v, w, g1, g2) for v, w in ((10.5, 50.0), (11.0, 52.0), (11.5, 54.0))
+                                             for g1, g2 in ((300, 60), (400, 80))]
 
 
 def test_a_run_is_resolved_into_its_scenario_and_overrides():
@@ -337,6 +344,8 @@ BAD_STUDIES = [
     ({**SMALL, "vary": {"grid": {"controller.gama1": [300]}}}, "$.vary.grid.controller.gama1", "no variable 'gama1'"),
     ({**SMALL, "vary": {"paired": {"controller.gamma1": [1, 2], "controller.gamma2": [3]}}},
      "$.vary.paired.controller.gamma2", "paired lists must be as long"),
+    ({**SMALL, "vary": {"paired": [{"vehicle.v": [10.0]}, {"vehicle.v": [11.0]}]}},
+     "$.vary.paired[1].vehicle.v", "vehicle.v is varied twice (also at $.vary.paired[0].vehicle.v)"),
     ({**SMALL, "vary": {"grid": {"rail_conditions": ["dry", "icy"]}}}, "$.vary.grid.rail_conditions[1]",
      "'icy' is not a rail condition"),
     ({**SMALL, "vary": {"grid": {"rail_conditions": [["dry", "wet"]]}}}, "$.vary.grid.rail_conditions[0]",

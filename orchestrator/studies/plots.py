@@ -4,7 +4,7 @@
   quantities, overlaid) and a scatter matrix of the sampled quantities and the KPIs;
 - otherwise, a KPI against the first varied quantity, one line per value of the
   second (further quantities each get their own line too);
-- a 2-D design (two axes: grid quantities, a paired block counting as one): also a
+- a 2-D design (two axes: grid quantities, each paired group counting as one): also a
   heat map per KPI.
 
 Only completed runs are drawn.

@@ -1,9 +1,9 @@
 """The design of a study: which values each run takes.
 
 Each block of ``vary`` gives a list of points (quantity -> value): the grid its
-cartesian product, the paired lists their entries taken together, the random block
-its seeded samples. The study's runs are the product of the blocks present, in the
-order grid, paired, random (the last varies fastest).
+cartesian product, each group of paired lists its entries taken together, the random
+block its seeded samples. The study's runs are the product of the blocks present, in
+the order grid, paired groups, random (the last varies fastest).
 """
 from __future__ import annotations
 
@@ -48,8 +48,8 @@ def design_points(study: Study) -> list[dict[str, Any]]:
     blocks = []
     if study.grid:
         blocks.append(grid_points(study.grid))
-    if study.paired:
-        blocks.append(paired_points(study.paired))
+    for group in study.paired:
+        blocks.append(paired_points(group))
     if study.random:
         blocks.append(random_points(study.random))
     return [{k: v for part in combination for k, v in part.items()} for combination in itertools.product(*blocks)]
@@ -57,8 +57,5 @@ def design_points(study: Study) -> list[dict[str, Any]]:
 
 def dimensions(study: Study) -> list[str]:
     """The axes of a deterministic design: each grid quantity, and the first quantity
-    of the paired block (its lists move together, so they are one axis)."""
-    axes = list(study.grid)
-    if study.paired:
-        axes.append(next(iter(study.paired)))
-    return axes
+    of each paired group (its lists move together, so they are one axis)."""
+    return list(study.grid) + [next(iter(group)) for group in study.paired]

@@ -66,7 +66,8 @@ class Study:
     stop_time_s: float | None
     step_s: float | None
     grid: dict[str, list] = field(default_factory=dict)
-    paired: dict[str, list] = field(default_factory=dict)
+    paired: list[dict[str, list]] = field(default_factory=list)  # groups of lists taken together
+    paired_paths: list[str] = field(default_factory=list)  # each group's JSON path
     random: dict | None = None
     quantities: dict[str, Quantity] = field(default_factory=dict)
     kpis: list[Kpi] = field(default_factory=list)
@@ -252,29 +253,35 @@ def parse_study(doc: Any, path: Path) -> Study:
         path=path, name=doc.get("name", "study" if path.name == "<dict>.json" else path.stem), description=doc.get("description", ""),
         scenario=doc["scenario"], base=_absolute_fmu_paths(base, scenario_path),
         stop_time_s=doc.get("stop_time_s"), step_s=doc.get("step_s"),
-        grid=doc["vary"].get("grid", {}), paired=doc["vary"].get("paired", {}), random=doc["vary"].get("random"),
+        grid=doc["vary"].get("grid", {}), random=doc["vary"].get("random"),
         kpis=[parse_kpi(k) for k in doc["kpis"]],
         keep_time_series=series is not False,
         decimation=series.get("decimation", 1) if isinstance(series, dict) else 1,
         raw=doc,
     )
-    blocks = [("grid", study.grid), ("paired", study.paired),
-              ("random", study.random["quantities"] if study.random else {})]
-    for block, quantities in blocks:
+    paired = doc["vary"].get("paired", [])
+    if isinstance(paired, dict):
+        study.paired, study.paired_paths = [paired], ["$.vary.paired"]
+    else:
+        study.paired, study.paired_paths = list(paired), [f"$.vary.paired[{i}]" for i in range(len(paired))]
+    blocks = [("$.vary.grid", study.grid), *zip(study.paired_paths, study.paired),
+              ("$.vary.random.quantities", study.random["quantities"] if study.random else {})]
+    for block_path, quantities in blocks:
         for name in quantities:
-            jp = f"$.vary.{block}.{name}" if block != "random" else f"$.vary.random.quantities.{name}"
+            jp = f"{block_path}.{name}"
             if name in study.quantities:
                 raise ScenarioError(path, jp, f"{name} is varied twice (also at {study.quantities[name].json_path})")
             study.quantities[name] = parse_quantity(name, jp)
-    for name, values in {**study.grid, **study.paired}.items():
+    for name, values in study.grid.items():
         _check_quantity(study.quantities[name], values, study)
-    if study.paired:
-        lengths = {name: len(v) for name, v in study.paired.items()}
-        first = next(iter(lengths))
-        for name, n in lengths.items():
-            if n != lengths[first]:
-                raise ScenarioError(path, f"$.vary.paired.{name}",
-                                    f"{n} values, but {first} has {lengths[first]}; paired lists must be as long")
+    for group, group_path in zip(study.paired, study.paired_paths):
+        for name, values in group.items():
+            _check_quantity(study.quantities[name], values, study)
+        first = next(iter(group))
+        for name, values in group.items():
+            if len(values) != len(group[first]):
+                raise ScenarioError(path, f"{group_path}.{name}", f"{len(values)} values, but {first} has "
+                                    f"{len(group[first])}; paired lists must be as long")
     if study.random:
         _check_random(study.random, path)
         for name in study.random["quantities"]:
