@@ -125,7 +125,10 @@ def _cmd_study(args: argparse.Namespace) -> int:
         print(f"error: --workers {args.workers}: expected 0 (sequential) or a number of worker processes",
               file=sys.stderr)
         return EXIT_BAD_INPUT
-    if args.verbose == 0:  # Dask's scheduler and nannies log every start and stop at INFO
+    if args.verbose == 0 and args.workers != 0:
+        import distributed  # noqa: F401  (importing it sets up its logger, at INFO)
+
+        # Dask's scheduler and nannies log every start and stop at INFO
         logging.getLogger("distributed").setLevel(logging.WARNING)
     table = study(args.study, out_dir=args.out, workers=args.workers, scheduler=args.scheduler,
                   progress=not args.quiet, plots=not args.no_plots)
