@@ -163,7 +163,11 @@ def execute_run(task: RunTask) -> dict[str, Any]:
     result = None
     try:
         with _quiet_orchestrator_log():
-            result = run(task.scenario, overrides=task.overrides, plots=False)
+            run_started = time.perf_counter()
+            try:
+                result = run(task.scenario, overrides=task.overrides, plots=False)
+            finally:
+                row["run_time_s"] = time.perf_counter() - run_started
         if result.complete:
             row.update(kpi_values(list(task.kpis), result.summary, result.data))
             row.update(status="ok", error=None)
@@ -174,7 +178,6 @@ def execute_run(task: RunTask) -> dict[str, Any]:
     except Exception as e:  # an FMU or library error mid-run: it is this run's error, not the study's
         row["error"] = f"{type(e).__name__}: {e}"
     if result is not None:
-        row["run_time_s"] = result.summary.get("wall_time_s", math.nan)
         _write_json(run_dir / "summary.json", result.summary)
         if task.keep_time_series:
             result.data.iloc[::task.decimation].to_parquet(run_dir / SERIES_FILE)

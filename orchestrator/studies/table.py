@@ -13,7 +13,8 @@ TABLE_FILES = ("study.parquet", "study.csv")
 
 def build_table(study: Study, rows: list[dict]) -> pd.DataFrame:
     """Columns: run, the varied quantities, status, error, wall_time_s (the whole
-    task in the worker), run_time_s (the master's stepping), run_id, the KPIs."""
+    task in the worker), run_time_s (its orchestrator.run call: the run's own time),
+    run_id, the KPIs."""
     columns = (["run", *study.quantities, "status", "error", "wall_time_s", "run_time_s", "run_id"]
                + [kpi.name for kpi in study.kpis])
     table = pd.DataFrame(rows, columns=columns)
