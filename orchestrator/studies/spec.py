@@ -239,39 +239,28 @@ def _check_first_run(study: Study) -> None:
         raise ScenarioError(study.path, where, f"scenario {study.scenario!r}: {e.problem}") from None
 
 
-def parse_study(doc: Any, path: Path) -> Study:
-    """Build a Study from a document, checking it completely (raises ScenarioError)."""
-    check_schema(doc, path)
-    scenario_path = _resolve_base(doc["scenario"], path)
-    base = read_json(scenario_path)
-    try:
-        base_scenario = load_scenario(scenario_path)
-    except ScenarioError as e:
-        raise ScenarioError(path, "$.scenario", f"scenario {doc['scenario']!r} is not valid: {e}") from None
-    series = doc.get("time_series", False)
-    study = Study(
-        path=path, name=doc.get("name", "study" if path.name == "<dict>.json" else path.stem), description=doc.get("description", ""),
-        scenario=doc["scenario"], base=_absolute_fmu_paths(base, scenario_path),
-        stop_time_s=doc.get("stop_time_s"), step_s=doc.get("step_s"),
-        grid=doc["vary"].get("grid", {}), random=doc["vary"].get("random"),
-        kpis=[parse_kpi(k) for k in doc["kpis"]],
-        keep_time_series=series is not False,
-        decimation=series.get("decimation", 1) if isinstance(series, dict) else 1,
-        raw=doc,
-    )
+def _paired_groups(doc: dict) -> tuple[list[dict[str, list]], list[str]]:
+    """The paired groups and their JSON paths (one object, or an array of them)."""
     paired = doc["vary"].get("paired", [])
     if isinstance(paired, dict):
-        study.paired, study.paired_paths = [paired], ["$.vary.paired"]
-    else:
-        study.paired, study.paired_paths = list(paired), [f"$.vary.paired[{i}]" for i in range(len(paired))]
+        return [paired], ["$.vary.paired"]
+    return list(paired), [f"$.vary.paired[{i}]" for i in range(len(paired))]
+
+
+def _parse_quantities(study: Study) -> None:
+    """Each varied quantity once, with the JSON path it is written at."""
     blocks = [("$.vary.grid", study.grid), *zip(study.paired_paths, study.paired),
               ("$.vary.random.quantities", study.random["quantities"] if study.random else {})]
     for block_path, quantities in blocks:
         for name in quantities:
             jp = f"{block_path}.{name}"
             if name in study.quantities:
-                raise ScenarioError(path, jp, f"{name} is varied twice (also at {study.quantities[name].json_path})")
+                raise ScenarioError(study.path, jp, f"{name} is varied twice (also at "
+                                    f"{study.quantities[name].json_path})")
             study.quantities[name] = parse_quantity(name, jp)
+
+
+def _check_design(study: Study) -> None:
     for name, values in study.grid.items():
         _check_quantity(study.quantities[name], values, study)
     for group, group_path in zip(study.paired, study.paired_paths):
@@ -280,12 +269,38 @@ def parse_study(doc: Any, path: Path) -> Study:
         first = next(iter(group))
         for name, values in group.items():
             if len(values) != len(group[first]):
-                raise ScenarioError(path, f"{group_path}.{name}", f"{len(values)} values, but {first} has "
+                raise ScenarioError(study.path, f"{group_path}.{name}", f"{len(values)} values, but {first} has "
                                     f"{len(group[first])}; paired lists must be as long")
     if study.random:
-        _check_random(study.random, path)
+        _check_random(study.random, study.path)
         for name in study.random["quantities"]:
             _check_quantity(study.quantities[name], [], study)
+
+
+def parse_study(doc: Any, path: Path) -> Study:
+    """Build a Study from a document, checking it completely (raises ScenarioError)."""
+    check_schema(doc, path)
+    scenario_path = _resolve_base(doc["scenario"], path)
+    try:
+        base_scenario = load_scenario(scenario_path)
+    except ScenarioError as e:
+        raise ScenarioError(path, "$.scenario", f"scenario {doc['scenario']!r} is not valid: {e}") from None
+    series = doc.get("time_series", False)
+    paired, paired_paths = _paired_groups(doc)
+    study = Study(
+        path=path, name=doc.get("name", "study" if path.name == "<dict>.json" else path.stem),
+        description=doc.get("description", ""),
+        scenario=doc["scenario"], base=_absolute_fmu_paths(read_json(scenario_path), scenario_path),
+        stop_time_s=doc.get("stop_time_s"), step_s=doc.get("step_s"),
+        grid=doc["vary"].get("grid", {}), paired=paired, paired_paths=paired_paths,
+        random=doc["vary"].get("random"),
+        kpis=[parse_kpi(k) for k in doc["kpis"]],
+        keep_time_series=series is not False,
+        decimation=series.get("decimation", 1) if isinstance(series, dict) else 1,
+        raw=doc,
+    )
+    _parse_quantities(study)
+    _check_design(study)
     fmu_files = {name: c.fmu_path for name, c in base_scenario.components.items()}
     for i, kpi in enumerate(study.kpis):
         _check_kpi(kpi, i, study, fmu_files)
