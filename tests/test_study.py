@@ -220,7 +220,7 @@ def test_a_worker_killed_mid_study_loses_no_run(tmp_path):
     import dask
     from distributed import Client, LocalCluster
 
-    spec = {**SMALL, "stop_time_s": 6.0,
+    spec = {**SMALL, "stop_time_s": 10.0,
             "vary": {"grid": {"controller.gamma1": [250, 300, 350, 400, 450, 500, 550, 600]}}}
     out = tmp_path / "killed"
     killed: list[int] = []
