@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator import ScenarioError, study
+from orchestrator import ScenarioError, run, study
 from orchestrator.cli import main
 from orchestrator.studies import builtin_studies, load_study
 from orchestrator.studies.kpis import KpiError, kpi_values
@@ -317,7 +317,8 @@ def test_an_interrupted_study_resumes_running_only_the_missing_runs(tmp_path, ca
 def test_a_failing_combination_is_a_row_with_its_error_and_the_others_complete(tmp_path, capsys):
     spec_path = tmp_path / "failing.json"
     spec_path.write_text(json.dumps({**SMALL, "vary": {"grid": {"controller.gamma1": [400, -5, 300],
-                                                                "rail_conditions": ["dry", "wet"]}}}))
+                                                                "rail_conditions": ["dry", "wet"]}},
+                                     "time_series": {"decimation": 10}}))
     out = tmp_path / "out"
     rc = main(["study", str(spec_path), "--out", str(out), "--workers", "0", "-q"])
     assert rc == 1  # some runs failed
@@ -332,6 +333,19 @@ def test_a_failing_combination_is_a_row_with_its_error_and_the_others_complete(t
     assert len(ok) == 4 and ok[KPIS].notna().all().all() and ok["error"].isna().all()
     assert "run 2 failed" in err and "run 3 failed" in err
     assert (out / "plots" / "lines_distance_m.png").is_file() and (out / "plots" / "heatmap_distance_m.png").is_file()
+    # the kept time series is the run's recorded series, every 10th row
+    first = ok.iloc[0]
+    run_dir = out / "runs" / first["run_id"][:16]
+    resolved = json.loads((run_dir / "scenario.json").read_text())
+    direct = run(resolved["scenario"], overrides=resolved["overrides"], plots=False)
+    kept = pd.read_parquet(run_dir / "timeseries.parquet")
+    pd.testing.assert_frame_equal(kept, direct.data.iloc[::10], check_exact=True, check_freq=False)
+    assert direct.summary["distance_m"] == first["distance_m"]
+
+
+def test_workers_and_scheduler_together_is_a_command_line_error(capsys):
+    assert main(["study", "line_energy", "--workers", "2", "--scheduler", "tcp://127.0.0.1:8786"]) == 2
+    assert "--workers and --scheduler exclude each other" in capsys.readouterr().err
 
 
 # ---------------------------------------------------------------------------------
