@@ -21,7 +21,7 @@ PACKAGE = ROOT / "orchestrator"
 #: modules of its own package (e.g. traction.kpis -> traction.columns); a name
 #: ending in "." stands for a whole package.
 LAYERS = [
-    ["errors", "fmus", "modeldesc"],                 # leaves
+    ["errors", "fmus", "modeldesc", "version"],      # leaves
     ["scenario", "results", "progress"],             # JSON -> Scenario; generic results
     ["system", "traction.", "listing"],              # build + check; railway KPIs and figures; listings
     ["exchange"],                                    # buffer layout of a built system
@@ -30,7 +30,8 @@ LAYERS = [
     ["master"],                                      # initialize and step
     ["report."],                                     # the HTML report of a run's folder
     ["api"],                                         # ties everything together
-    ["cli", "study."],                               # layers over the API
+    ["studies."],                                    # studies over the API
+    ["cli"],                                         # the command line over all of it
     ["", "__main__"],                                # the package itself, python -m
 ]
 
