@@ -28,7 +28,7 @@ class Exercise:
 EXERCISES = {
     "PowerSupply": Exercise(
         stop_time=1.5, step=1e-3,
-        start_values={"v_dc": 0.0},
+        start_values={"v_dc_start": 0.0},
         inputs={"u_line": 750.0, "i_load_1": 0.0, "i_load_2": 0.0},
         outputs=("v_dc", "i_line", "e_line", "p_line"),
     ),
@@ -39,7 +39,7 @@ EXERCISES = {
     ),
     "VehicleDynamics": Exercise(
         stop_time=2.0, step=1e-3,
-        start_values={"v": 5.0, "omega_w": 5.0 / 0.34},
+        start_values={"v_start": 5.0, "omega_w_start": 5.0 / 0.34},
         inputs={"torque_1": 800.0, "torque_2": 800.0, "f_brake": 0.0, "gradient": 2.0,
                 "curve_radius": 0.0, "rail_condition": 1},
         outputs=("v", "x", "omega_w", "slip", "mu", "f_adhesion", "f_resistance"),

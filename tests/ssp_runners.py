@@ -2,7 +2,7 @@
 library cannot take pytest down). Used by tests/test_interop_ssp.py:
 
     python tests/ssp_runners.py libcosim '{"ssp": ..., "step_s": ..., "stop_s": ...,
-        "sample_every": N, "observe": ["vehicle.v", ...], "initial_values": [[comp, var, kind, value], ...]}'
+        "sample_every": N, "observe": ["vehicle.v", ...]}'
     python tests/ssp_runners.py fmpy '{"ssp": ..., "step_s": ..., "stop_s": ..., "bindings": true}'
 
 Prints one JSON line on stdout: {"time": [...], "values": {"vehicle.v": [...]}, ...};
@@ -28,14 +28,7 @@ def run_libcosim(a: dict) -> dict:
     index = {s.name.decode(): s.index for s in ex.slave_infos()}
     refs = {name: {v.name.decode(): (v.reference, v.type) for v in ex.slave_variables(i)}
             for name, i in index.items()}
-    for comp, var, kind, value in a.get("initial_values", []):
-        ref, _ = refs[comp][var]
-        if kind == "real":
-            ex.real_initial_value(index[comp], ref, float(value))
-        elif kind == "integer":
-            ex.integer_initial_value(index[comp], ref, int(value))
-        else:
-            ex.boolean_initial_value(index[comp], ref, bool(value))
+    # the package as it is: no initial values set through libcosim's API
     obs = CosimObserver.create_last_value()
     ex.add_observer(obs)
     observe = [o.split(".", 1) for o in a["observe"]]

@@ -7,9 +7,9 @@ run in fmpy over the first 20 s and compared with the orchestrator's run of pape
 
 The container embeds VehicleDynamics and SlipController with the scenario's
 connections (controller.torque_ref -> vehicle.torque_1 and vehicle.torque_2,
-vehicle.v -> controller.v, vehicle.omega_w -> controller.omega_w), the start values
-v = 10.5 m/s, omega_w = 50 rad/s and control_mode = 1 (the container's ``start``
-block), and ``rail_condition`` as ONE container input feeding both FMUs.
+vehicle.v -> controller.v, vehicle.omega_w -> controller.omega_w), the initial
+conditions v_start = 10.5 m/s, omega_w_start = 50 rad/s and control_mode = 1 (the
+container's ``start`` block), and ``rail_condition`` as ONE container input feeding both FMUs.
 
 Steps: the container's internal step (the step it gives the embedded FMUs) is
 CONTAINER_STEP = 1 ms, the scenario's step; fmpy, the master, steps the container by
@@ -22,16 +22,13 @@ order (vehicle, then controller). Both are built and compared with the same
 schedule written out here over fmpy FMU2Slave, and the sequential one with the
 orchestrator's Gauss-Seidel run of paper2.json.
 
-Limitations of fmucontainer 2.0 met here (the tests pin the first three down):
-* its modelDescription.xml lists the exact-initial outputs v and omega_w in
-  ModelStructure/InitialUnknowns; fmpy's validate_fmu reports "ModelStructure/
-  InitialUnknowns does not contain the expected set of variables. Expected {...} but
-  was {..., omega_w, ..., v}." (fmpy.simulate_fmu runs it anyway);
-* the container's variables carry no units (the embedded FMUs' units are dropped),
-  and the exposed v and omega_w show start="0", not the 10.5 and 50 the container
-  applies internally from its ``start`` block;
-* a state's start value cannot be exposed as a container parameter: exposing
-  VehicleDynamics.v as an input fails with "Tried to use 'Port VehicleDynamics.fmu/v'
+Limitations of fmucontainer 2.0 met here (the tests pin the first two down):
+* the container's variables carry no units (the embedded FMUs' units are dropped);
+  (its modelDescription.xml lists every exposed output in ModelStructure/
+  InitialUnknowns, which fmpy's validate_fmu accepts now that v and omega_w are
+  initial="calculated" from the parameters v_start and omega_w_start);
+* a state itself cannot be exposed as a container parameter (its initial-condition
+  parameter, e.g. v_start, can): exposing VehicleDynamics.v as an input fails with "Tried to use 'Port VehicleDynamics.fmu/v'
   as INPUT of the container but FMU causality is 'output'." (logged CRITICAL while
   the fmucontainer command still exits with status 0; parameters such as
   control_mode can be exposed);
@@ -132,7 +129,7 @@ def container_description(name: str, sequential: bool) -> dict:
                    [ctl, "torque_ref", "torque_ref"], [ctl, "lambda_opt", "lambda_opt"]],
         "link": [[ctl, "torque_ref", veh, "torque_1"], [ctl, "torque_ref", veh, "torque_2"],
                  [veh, "v", ctl, "v"], [veh, "omega_w", ctl, "omega_w"]],
-        "start": [[veh, "v", "10.5"], [veh, "omega_w", "50"], [ctl, "control_mode", "1"]],
+        "start": [[veh, "v_start", "10.5"], [veh, "omega_w_start", "50"], [ctl, "control_mode", "1"]],
     }
 
 
@@ -217,7 +214,7 @@ def run_separately(folder: Path, method: str) -> np.ndarray:
     outputs). Columns: SIGNALS."""
     veh = Slave(fmu_path("VehicleDynamics"), folder / method)
     ctl = Slave(fmu_path("SlipController"), folder / method)
-    veh.set(v=10.5, omega_w=50.0)
+    veh.set(v_start=10.5, omega_w_start=50.0)
     ctl.set(control_mode=1)
     veh.fmu.enterInitializationMode()
     ctl.fmu.enterInitializationMode()
@@ -263,9 +260,7 @@ def test_container_interface(containers):
     assert list(inputs) == ["rail_condition"] and inputs["rail_condition"].type == "Integer"
     assert outputs == {"v", "omega_w", "slip", "mu", "torque_ref", "lambda_opt"}
     assert "step_size=0.001" in containers["log"]
-    # the only validation finding is the toolbox's InitialUnknowns listing (module docstring)
-    problems = validate_fmu(str(containers["parallel"]))
-    assert [p for p in problems if not p.startswith("ModelStructure/InitialUnknowns")] == []
+    assert validate_fmu(str(containers["parallel"])) == []
 
 
 @pytest.mark.parametrize("mode", ["parallel", "sequential"])
@@ -335,7 +330,7 @@ def test_sequential_container_agrees_with_the_orchestrator(container_runs):
 # component (MotorGroup twice), a link per connection, a container input per signal (named
 # after the target variable: v_ref, u_line, rail_condition, gradient, curve_radius; the
 # rail signal feeds both vehicle and controller), and the components' parameters and start
-# values (motor i_f = 22.78157 A, x_field = 267 V; controller kp_a, ki_a, tau_meas) in the
+# values (motor i_f_start = 22.78157 A; controller kp_a, ki_a, tau_meas) in the
 # ``start`` block. The exposed outputs are named as the orchestrator's columns.
 #
 # Two instances of one FMU: fmucontainer's supported way is the JSON ``path`` block, which
@@ -355,9 +350,8 @@ def test_sequential_container_agrees_with_the_orchestrator(container_runs):
 # until they settle); for paper 1 this changes nothing measurable (the start values are
 # consistent: charged capacitor, zero current and torque). Its DefaultExperiment stopTime
 # is 3 s ("stop_time=3.0 (deduced from 'PowerSupply_supply.fmu')"): the stop time must be given.
-# As for paper 2, the exposed outputs carry no units and show the FMUs' start values
-# (motor_1.i_f start="0") rather than the ones the container applies (22.78157 A), and
-# ModelStructure/InitialUnknowns lists the exact-initial outputs (validate_fmu's only finding).
+# As for paper 2, the exposed outputs carry no units, and ModelStructure/InitialUnknowns
+# lists the exact-initial outputs (the energy integrals; validate_fmu's only finding).
 #
 # Window: the first P1_STOP = 20 s, phase 1 of the speed profile (0 -> 3.5 m/s in 10 s,
 # +0.35 m/s2) and the start of phase 2 (3.5 -> 8.3 m/s from 10 s to 50 s, +0.12 m/s2).
@@ -521,8 +515,8 @@ def test_paper1_container_interface(paper1):
                       "curve_radius": "Real"}
     assert list(outputs) == P1_OUTPUTS
     assert outputs["motor_1.reversal_phase"].type == "Integer" and outputs["supply.contactor_closed"].type == "Boolean"
-    # the exposed i_f shows the FMU's start 0, not the 22.78157 the container applies
-    assert outputs["motor_1.i_f"].start == "0"
+    # the exposed i_f is initial="calculated" (from i_f_start), so it shows no start value
+    assert outputs["motor_1.i_f"].start is None
     with zipfile.ZipFile(fmu) as z:
         txt = z.read("resources/container.txt").decode()
         assert sum(1 for n in z.namelist() if n.endswith("/binaries/linux64/MotorGroup.so")) == 2
@@ -633,7 +627,7 @@ def test_paper1_container_physics(paper1, mode):
     * phase 2 (0.12 m/s2 from 10 s): slope over 15-20 s within 0.005 m/s2, |v - v_ref|
       <= 0.02 m/s from 14 s;
     * v_dc within the 500-900 V the supply admits and not above the 750 V line (motoring);
-    * full field throughout: i_f = uf/Rf within 1e-6 A (the start values i_f and x_field
+    * full field throughout: i_f = uf/Rf within 1e-6 A (the parameter i_f_start
       reached the MotorGroups), no field reversal, the main contactor closed;
     * motoring current: 0 <= i_a <= iref = 460 A."""
     r = paper1[mode + "_run"]

@@ -13,9 +13,11 @@ point), so the reference is our Jacobi run.
 Where a tool lacks a feature, the test asserts the tool's own error or log text
 (listed in the README's tool table):
 * libcosim does not apply an SSP parameter binding to a variable that is not an
-  input or parameter (the start values of state outputs, vehicle.v/omega_w in paper2,
-  motor_*.i_f/x_field in paper1); it logs "Non-input causality for variable ...".
-  Workaround used here: the same start values through libcosim's initial-value API.
+  input or parameter; it logs "Non-input causality for variable ...". The FMUs
+  therefore take their initial conditions as parameters (vehicle.v_start,
+  omega_w_start, motor_*.i_f_start: the state outputs are initial="calculated"
+  from them), the shipped scenarios set those, and libcosim runs every exported
+  package as it is, with no call of its initial-value API.
 * fmpy's simulate_ssp ignores the SSD's ParameterBindings (only the parameter_set
   argument is applied), starts every connector at 0.0 without an initialization
   exchange (so paper1's line voltage input is 0 V in the first step, outside
@@ -155,7 +157,7 @@ def test_paper2_package_structure(paper2_ssp):
             out[p.get("name")] = (etree.QName(v).localname, v.get("value"))
         return out
 
-    assert bindings("vehicle") == {"v": ("Real", "10.5"), "omega_w": ("Real", "50.0")}
+    assert bindings("vehicle") == {"v_start": ("Real", "10.5"), "omega_w_start": ("Real", "50.0")}
     assert bindings("controller") == {"control_mode": ("Integer", "1")}
     # the rail condition table: dry, wet at 10 s, low at 20 s, as steps
     assert bindings("signals") == {
@@ -355,51 +357,83 @@ PAPER2_VARS = ["vehicle.v", "vehicle.omega_w", "vehicle.slip"]
 PAPER1_VARS = ["vehicle.v", "supply.v_dc", "motor_1.i_a"]
 
 
-def _libcosim(ssp: Path, stop: float, observe, start_values, sample_every=20):
+REALISTIC1_VARS = ["vehicle.v", "supply.v_dc", "motor_1.i_a", "motor_1.i_f"]
+
+
+def _libcosim(ssp: Path, stop: float, observe, sample_every=20):
+    """libcosim on the package as exported: no initial values set through its API."""
     res, logtext = _tool("libcosim", {"ssp": str(ssp), "step_s": STEP, "stop_s": stop, "observe": observe,
-                                      "sample_every": sample_every, "initial_values": start_values})
+                                      "sample_every": sample_every})
     assert res is not None, f"libcosim run failed: {logtext[-3000:]}"
     low = logtext.lower()
     assert "[error]" not in low and "[fatal]" not in low, logtext[-3000:]
+    # every binding reached its FMU: libcosim skips (and logs) bindings of outputs
+    assert "non-input causality" not in low, logtext[-3000:]
     assert res["ok"] and res["steps"] == int(round(stop / STEP))
     return res, logtext
 
 
-def test_paper2_in_libcosim(paper2_ssp, paper2_jacobi):
-    """libcosim (fixed-step, Jacobi-like) on the exported paper2: identical to our
-    Jacobi run to 1e-12 until about 9.7 s; afterwards libcosim's times (integer
-    nanoseconds turned into doubles) differ by rounding from ours, which the slip
-    controller at the adhesion peak amplifies to about 2e-4 rad/s."""
-    starts = _start_values_of(paper2_ssp)
-    assert starts == [["vehicle", "v", "real", 10.5], ["vehicle", "omega_w", "real", 50.0]]
-    res, logtext = _libcosim(paper2_ssp, 30.0, PAPER2_VARS, starts, sample_every=5)
-    # libcosim's own word that it skips the bound start values of outputs (its limitation)
-    assert "Non-input causality for variable vehicle:v" in logtext
-    assert "Non-input causality for variable vehicle:omega_w" in logtext
-    d = _diff(res, paper2_jacobi, PAPER2_VARS)
-    assert d["vehicle.v"] < 1e-6, d
-    assert d["vehicle.omega_w"] < 1e-3, d
-    assert d["vehicle.slip"] < 1e-4, d
-    early = _diff({"time": [t for t in res["time"] if t < 9.5],
-                   "values": {k: v[:sum(t < 9.5 for t in res["time"])] for k, v in res["values"].items()}},
-                  paper2_jacobi, PAPER2_VARS)
-    assert max(early.values()) < 1e-9, early
-    # the run is the paper's: dry, wet, low windows all reached (omega_w leaves 50 rad/s)
-    assert res["values"]["vehicle.omega_w"][-1] > 100
+# Per shipped scenario: what is compared, and the largest |libcosim - orchestrator's
+# Jacobi run| allowed. Measured agreement at 1 ms (libcosim and our Jacobi master take
+# the same steps; the differences come from libcosim's times, integer nanoseconds
+# turned into doubles): paper2 identical to 1e-12 until about 9.7 s, then up to
+# 2e-4 rad/s where the slip controller sits at the adhesion peak; paper1 below 1e-8
+# in every compared variable. Bounds: about 5 times that.
+# realistic1 feeds track tables over vehicle.x: in the package they are a SignalSource
+# component whose position input, in a Jacobi master, is one step old, while the
+# orchestrator evaluates its native signals at the present position. So libcosim is
+# compared with our Jacobi master running the same package (SignalSource components,
+# load_ssp(signal_sources="fmu")): measured 9e-12 m/s, 1.5e-8 V, 5.1e-8 A, 9e-11 A;
+# bounds about 10 times that. REALISTIC1_VS_NATIVE bounds the effect of the one-step
+# delay against the JSON run (measured 7.1e-4 m/s, 2.4 V, 15.3 A at the gradient
+# steps, 0.029 A; bounds about twice that).
+LIBCOSIM_TOLERANCES = {
+    "paper2": {"vehicle.v": 1e-6, "vehicle.omega_w": 1e-3, "vehicle.slip": 1e-4},
+    "paper1": {"vehicle.v": 1e-6, "supply.v_dc": 1e-4, "motor_1.i_a": 1e-4, "motor_1.i_f": 1e-6},
+    "realistic1": {"vehicle.v": 1e-9, "supply.v_dc": 2e-7, "motor_1.i_a": 5e-7, "motor_1.i_f": 1e-9},
+}
+REALISTIC1_VS_NATIVE = {"vehicle.v": 1.5e-3, "supply.v_dc": 5.0, "motor_1.i_a": 30.0, "motor_1.i_f": 0.06}
 
 
-def test_paper1_in_libcosim(paper1_ssp, paper1_jacobi):
-    """The full 270 s of paper1 at 1 ms in libcosim (about 30 s of wall time), with
-    the field start values through libcosim's initial-value API."""
-    starts = _start_values_of(paper1_ssp)
-    assert ["motor_1", "i_f", "real", 22.78157] in starts
-    res, logtext = _libcosim(paper1_ssp, 270.0, PAPER1_VARS, starts, sample_every=20)
-    assert "Non-input causality for variable motor_1:i_f" in logtext
-    d = _diff(res, paper1_jacobi, PAPER1_VARS)
-    assert d["vehicle.v"] < 1e-6, d
-    assert d["supply.v_dc"] < 1e-4, d
-    assert d["motor_1.i_a"] < 1e-4, d
-    assert max(res["values"]["vehicle.v"]) > 8.0  # the paper's top speed, about 8.3 m/s
+def test_every_shipped_scenario_has_a_libcosim_check():
+    assert set(LIBCOSIM_TOLERANCES) == set(builtin_scenarios())
+
+
+@pytest.mark.parametrize("name", sorted(LIBCOSIM_TOLERANCES))
+def test_shipped_scenario_in_libcosim_as_exported(name, out):
+    """The exported package of each shipped scenario, run in libcosim as it is (about
+    30 s of wall time for the 270 s ones), gives the orchestrator's Jacobi results:
+    the initial conditions are parameters (vehicle.v_start, motor_*.i_f_start), which
+    libcosim applies from the SSD's bindings."""
+    if name != "paper2":
+        _need_motorgroup()
+    ssp = export_ssp(name, out / f"{name}-libcosim.ssp")
+    # nothing in the package depends on a start value of an output or local
+    assert _start_values_of(ssp) == []
+    reference = run(name, algorithm="jacobi", step_s=STEP, plots=False).data
+    tolerances = LIBCOSIM_TOLERANCES[name]
+    stop = float(reference.index.values[-1])
+    res, _ = _libcosim(ssp, stop, list(tolerances), sample_every=5 if name == "paper2" else 20)
+    if name == "realistic1":
+        native = _diff(res, reference, list(tolerances))
+        assert all(native[k] < tol for k, tol in REALISTIC1_VS_NATIVE.items()), native
+        reference = run(load_ssp(ssp, signal_sources="fmu"), algorithm="jacobi", step_s=STEP, plots=False).data
+    d = _diff(res, reference, list(tolerances))
+    assert all(d[k] < tol for k, tol in tolerances.items()), d
+    if name == "paper2":
+        early = _diff({"time": [t for t in res["time"] if t < 9.5],
+                       "values": {k: v[:sum(t < 9.5 for t in res["time"])] for k, v in res["values"].items()}},
+                      reference, PAPER2_VARS)
+        assert max(early.values()) < 1e-9, early
+        # the paper's run from V(0) = 10.5 m/s, not from rest: dry, wet, low windows
+        # all reached (omega_w leaves 50 rad/s) and V(30 s) about 34 m/s
+        assert res["values"]["vehicle.v"][0] > 10.0
+        assert res["values"]["vehicle.omega_w"][-1] > 100
+        assert 30.0 < res["values"]["vehicle.v"][-1] < 38.0
+    else:
+        # the field established from the start: i_f = uf/Rf (Table 1: 267 V / 11.72 Ohm)
+        assert res["values"]["motor_1.i_f"][0] == pytest.approx(267.0 / 11.72, abs=1e-3)
+        assert max(res["values"]["vehicle.v"]) > 8.0  # the paper's top speed about 8.3 m/s; realistic1 20 m/s
 
 
 # ---- (b) fmpy's SSP support --------------------------------------------------------------

@@ -47,7 +47,7 @@ TOL_ALONE = 1e-9
 #: Relative agreement of v, omega_w, slip in paper scenario 2 with the twin swapped in.
 TOL_SWAP = 2e-5
 
-#: The interface contract (DESIGN.md section 3) and the parameters the scenarios set.
+#: The interface contract (docs/design.md#interface-contract) and the parameters the scenarios set.
 CONTRACT_INPUTS = ["torque_1", "torque_2", "f_brake", "gradient", "curve_radius", "rail_condition"]
 CONTRACT_OUTPUTS = ["v", "x", "a", "omega_w", "omega_m", "slip", "slip_norm", "mu", "f_adhesion",
                     "f_resistance", "f_roll", "f_aero", "f_grad", "f_curve", "f_traction"]
@@ -67,7 +67,7 @@ def lambda_star(a1, a2, a3):
 
 
 def resistance(V, grad_permille=0.0, R=0.0, v_stiction=0.01):
-    """Eq 2 with Eq 6 to 9 and DESIGN decisions 5 to 7 -> (f_roll, f_aero, f_grad, f_curve)."""
+    """Eq 2 with Eq 6 to 9 and docs/design.md, decisions 5 to 7 -> (f_roll, f_aero, f_grad, f_curve)."""
     s = math.tanh(V / v_stiction)
     f_curve = 0.0
     if R > 0:
@@ -128,13 +128,13 @@ def test_twin_has_the_c_fmus_interface(twin_fmu):
 
 ALONE_CASES = {
     # the brief's case: constant torques, wet rail, start 5 m/s (rolling without slip)
-    "wet_constant_torque": dict(v=5.0, omega_w=5.0 / R0, torque_1=500.0, torque_2=500.0, rail_condition=1),
+    "wet_constant_torque": dict(v_start=5.0, omega_w_start=5.0 / R0, torque_1=500.0, torque_2=500.0, rail_condition=1),
     # per-unit adhesion on low rail, gradient, curve and brake
-    "per_unit_low_grade_curve_brake": dict(v=5.0, omega_w=5.0 / R0, torque_1=200.0, torque_2=200.0,
+    "per_unit_low_grade_curve_brake": dict(v_start=5.0, omega_w_start=5.0 / R0, torque_1=200.0, torque_2=200.0,
                                            rail_condition=2, adhesion_variant=1, v_slip_min=1.0,
                                            gradient=2.0, curve_radius=300.0, f_brake=2000.0),
     # rigid option with the literal Eq 11 load, downhill, large-radius curve
-    "rigid_literal_load": dict(v=5.0, omega_w=14.0, torque_1=800.0, torque_2=800.0, rail_condition=0,
+    "rigid_literal_load": dict(v_start=5.0, omega_w_start=14.0, torque_1=800.0, torque_2=800.0, rail_condition=0,
                                dynamics_option=1, normal_load_option=1, gradient=-5.0, curve_radius=500.0),
 }
 ALONE_OUTPUTS = CONTRACT_OUTPUTS + ["e_motor_in", "e_slip", "e_kinetic", "e_loss", "lambda_opt"]
@@ -150,16 +150,16 @@ def test_twin_alone_agrees_with_c_fmu(twin_fmu, case):
     twin = fmpy.simulate_fmu(str(twin_fmu), logger=_log_message, **kw)
     assert len(twin) == len(ref) == 501
     # the initial outputs follow the equations (Eq 6 to 9) in both
-    roll, aero, grad, curve = resistance(sv["v"], sv.get("gradient", 0.0), sv.get("curve_radius", 0.0))
+    roll, aero, grad, curve = resistance(sv["v_start"], sv.get("gradient", 0.0), sv.get("curve_radius", 0.0))
     for res in (ref, twin):
-        assert res["v"][0] == sv["v"] and res["omega_w"][0] == sv["omega_w"]
+        assert res["v"][0] == sv["v_start"] and res["omega_w"][0] == sv["omega_w_start"]
         assert res["f_roll"][0] == pytest.approx(roll, rel=1e-12)
         assert res["f_aero"][0] == pytest.approx(aero, rel=1e-12)
         assert res["f_grad"][0] == pytest.approx(grad, rel=1e-12, abs=1e-9)
         assert res["f_curve"][0] == pytest.approx(curve, rel=1e-12, abs=1e-9)
         assert res["f_traction"][0] == pytest.approx((sv["torque_1"] + sv["torque_2"]) * NG * 0.98 / R0, rel=1e-12)
     # the vehicle moved: a non-trivial run
-    assert abs(ref["v"][-1] - sv["v"]) > 0.1
+    assert abs(ref["v"][-1] - sv["v_start"]) > 0.1
     worst = {}
     for name in ALONE_OUTPUTS:
         scale = max(np.max(np.abs(ref[name])), 1e-12)

@@ -16,7 +16,7 @@ from fmu_exercise import Loaded
 
 # Table 1, electrical
 L2, R2 = 3e-3, 0.0328            # H, Ohm (TMI filter)
-LQ, RQ = 2e-3, 1.128             # H, Ohm (group armature, DESIGN decision 9)
+LQ, RQ = 2e-3, 1.128             # H, Ohm (group armature, docs/design.md, decision 9)
 KT, KE = 144.0, 142.85           # N.m/A, V.s/rad
 UF, RF, LF = 267.0, 11.72, 14.0  # V, Ohm, H (excitation)
 A, B, AA, NN = 2.6, 0.08563, 0.000021, 1.5345
@@ -26,12 +26,12 @@ V_DC = 750.0
 R_ARM = RQ + R2
 L_ARM = LQ + L2
 IF_FULL = UF / RF                 # 22.78 A, the paper's "about 22 A"
-ESTABLISHED = {"i_f": IF_FULL, "x_field": UF}   # field already built up
+ESTABLISHED = {"i_f_start": IF_FULL}   # field already built up (x_field then starts at Rf*i_f = uf)
 K_EB = 0.9                        # the model's e_b_ref share of v_dc (set explicitly)
 
 
 def flux(i_f, i_q, a=A, b=B, aa=AA, nn=NN):
-    """Eq 13 / DESIGN decision 8, in Wb."""
+    """Eq 13 / docs/design.md, decision 8, in Wb."""
     s = a * (1.0 - math.exp(-b * abs(i_f))) - aa * abs(i_q) ** nn
     return math.copysign(max(0.0, s) / 100.0, i_f)
 
@@ -120,7 +120,7 @@ def test_armature_reaction_cancels_but_never_reverses_the_flux(path):
     request at standstill: the current reaches 460 A long before the field builds up, the armature reaction
     aa*|i_a|^nn then exceeds a*(1-exp(-b*|i_f|)) and Eq 13's max(0, ...) holds the flux
     (and the torque) at zero instead of reversing it."""
-    r = sim(path, 1.0, (V_DC, 0.0, 5000.0), start={"i_f": 0.8, "uf": 20.0},
+    r = sim(path, 1.0, (V_DC, 0.0, 5000.0), start={"i_f_start": 0.8, "uf": 20.0},
             outputs=("torque", "i_a", "i_f", "phi"), step=1e-4)
     reaction_wins = A * (1 - np.exp(-B * np.abs(r["i_f"]))) < AA * np.abs(r["i_a"]) ** NN
     assert reaction_wins.sum() > 100
@@ -329,7 +329,7 @@ def test_pwm_model_exchange_matches_co_simulation(path):
 def test_energy_audit_of_the_averaged_model(path):
     """Accelerating through field weakening: e_dc = (Ke/Kt)*e_mech + e_loss_armature +
     change of (Lq+L2)*i_a^2/2 (the e_b*i_a the circuit converts is torque*omega*Ke/Kt,
-    DESIGN decision 10), to 1e-5; e_field = e_loss_field + change of Lf*i_f^2/2."""
+    docs/design.md, decision 10), to 1e-5; e_field = e_loss_field + change of Lf*i_f^2/2."""
     rows = [(0.0, V_DC, 0.0, 2000.0), (10.0, 700.0, 300.0, 1500.0)]
     outs = ("e_dc", "e_mech", "e_loss_armature", "w_armature", "e_field", "e_loss_field", "w_field", "i_f")
     r = sim(path, 10.0, rows, start={**ESTABLISHED, "Rq": 0.1128}, outputs=outs, step=1e-2)

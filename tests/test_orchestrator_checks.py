@@ -108,8 +108,15 @@ def test_unknown_parameter(tmp_path):
 
 def test_start_value_given_as_parameter(tmp_path):
     doc = two_supplies()
-    doc["components"]["supply_b"]["parameters"] = {"v_dc": 0.0}
-    expect_error(tmp_path, doc, "$.components.supply_b.parameters.v_dc", "not a parameter", "start_values")
+    doc["components"]["supply_b"]["parameters"] = {"e_line": 0.0}
+    expect_error(tmp_path, doc, "$.components.supply_b.parameters.e_line", "not a parameter", "start_values")
+
+
+def test_calculated_state_cannot_be_given_a_start_value(tmp_path):
+    """v_dc starts at the parameter v_dc_start (initial="calculated"): setting it is refused."""
+    doc = two_supplies()
+    doc["components"]["supply_b"]["start_values"] = {"v_dc": 0.0}
+    expect_error(tmp_path, doc, "$.components.supply_b.start_values.v_dc", "cannot be set", "initial calculated")
 
 
 def test_unknown_variable_in_signal_target(tmp_path):
@@ -211,8 +218,8 @@ def test_not_an_fmu(tmp_path):
 
 def test_type_mismatch_in_start_value(tmp_path):
     doc = two_supplies()
-    doc["components"]["supply_a"]["start_values"] = {"v_dc": "full"}
-    expect_error(tmp_path, doc, "$.components.supply_a.start_values.v_dc", "type mismatch")
+    doc["components"]["supply_a"]["start_values"] = {"e_line": "full"}
+    expect_error(tmp_path, doc, "$.components.supply_a.start_values.e_line", "type mismatch")
 
 
 def test_unconnected_inputs_are_a_warning(tmp_path, caplog):

@@ -1,6 +1,6 @@
 """Paper scenario 1 (Fig 4-13) and the realistic light-rail run on its timeline: all
 five FMUs (PowerSupply, two MotorGroups, VehicleDynamics, SlipController) over 270 s.
-Expected values come from DESIGN.md section 5 (the profile) and the paper's equations
+Expected values come from docs/design.md#scenarios (the profile) and the paper's equations
 with Table 1, computed here."""
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ def reference_speed(t, phases):
     return out
 
 
-#: DESIGN.md section 5, paper scenario 1: +0.35 (0-10 s), +0.12 (10-50), 0, -0.035
+#: docs/design.md#scenarios, paper scenario 1: +0.35 (0-10 s), +0.12 (10-50), 0, -0.035
 #: (65-145), 0 in the curve, +0.05 (165-225), then braking to standstill (at 265 s)
 V_225 = 0.35 * 10 + 0.12 * 40 - 0.035 * 80 + 0.05 * 60
 PAPER1_PHASES = [(10, 0.35), (50, 0.12), (65, 0.0), (145, -0.035), (165, 0.0), (200, 0.05), (225, 0.05),
@@ -174,7 +174,7 @@ def test_halving_the_step_changes_little(short_gs):
 
 
 def test_set_override_reaches_the_fmu(tmp_path):
-    r = orchestrator.run("paper1", stop_time_s=1.0, overrides=["motor_1.Rq=0.1128", "supply.v_dc=700"])
+    r = orchestrator.run("paper1", stop_time_s=1.0, overrides=["motor_1.Rq=0.1128", "supply.v_dc_start=700"])
     assert r.complete
     assert r.data["supply.v_dc"].iloc[0] == pytest.approx(700.0)
 
@@ -182,13 +182,13 @@ def test_set_override_reaches_the_fmu(tmp_path):
 # -- the realistic run --------------------------------------------------------------------------
 
 def test_realistic_run_regenerates(tmp_path):
-    """DESIGN section 5: Rq = 0.1128 Ohm, per-unit adhesion, up to 72 km/h and back,
+    """docs/design.md#scenarios: Rq = 0.1128 Ohm, per-unit adhesion, up to 72 km/h and back,
     with regenerated energy returned to the line. The controller runs profile
     tracking with super-twisting slip protection (control_mode 2)."""
     r = orchestrator.run("realistic1", out_dir=tmp_path / "realistic1", plots=False)
     assert r.complete, r.error
     s = r.summary
-    assert s["top_speed_m_s"] == pytest.approx(20.0, abs=0.5)  # 72 km/h of DESIGN section 5
+    assert s["top_speed_m_s"] == pytest.approx(20.0, abs=0.5)  # 72 km/h of docs/design.md#scenarios
     assert s["energy_returned_to_line_J"] > 0.1 * s["energy_drawn_from_line_J"]
     assert abs(s["energy_balance_residual_J"]) < 0.01 * s["energy_drawn_from_line_J"]
     assert 500.0 <= s["min_v_dc_V"] and s["max_v_dc_V"] <= 900.0

@@ -196,7 +196,7 @@ def test_component_swap_to_a_copied_fmu(paper2, tmp_path):
 def coasting(tmp_path, signals, stop=2.0):
     doc = {
         "start_time_s": 0.0, "stop_time_s": stop,
-        "components": {"vehicle": {"fmu": "VehicleDynamics", "start_values": {"v": 5.0, "omega_w": 14.7}}},
+        "components": {"vehicle": {"fmu": "VehicleDynamics", "parameters": {"v_start": 5.0, "omega_w_start": 14.7}}},
         "signals": signals,
         "algorithm": {"step_s": 0.001},
         "recording": {"decimation": 10},

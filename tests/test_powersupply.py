@@ -37,7 +37,7 @@ def test_precharge_peak_current_and_rc_curve(path):
     """From an empty capacitor the line charges C through R1 + 20.25 Ohm: peak current
     U/(R1+R_pre) = 36.9 A (the paper's 37 A) and v = U*(1 - exp(-t/tau)),
     tau = (R1+R_pre)*C, until the contactor closes at 1 s."""
-    r = sim(path, 0.99, step=1e-4, start={"v_dc": 0.0}, outputs=("v_dc", "i_line", "contactor_closed"))
+    r = sim(path, 0.99, step=1e-4, start={"v_dc_start": 0.0}, outputs=("v_dc", "i_line", "contactor_closed"))
     r_total = R1 + R_PRE
     tau = r_total * C
     assert r["i_line"].max() == pytest.approx(U / r_total, rel=0.01)
@@ -50,7 +50,7 @@ def test_precharge_peak_current_and_rc_curve(path):
 
 
 def test_contactor_closes_after_precharge_time(path):
-    r = sim(path, 1.2, step=1e-3, start={"v_dc": 0.0, "t_precharge": 1.0},
+    r = sim(path, 1.2, step=1e-3, start={"v_dc_start": 0.0, "t_precharge": 1.0},
             outputs=("contactor_closed", "r_line", "v_dc"))
     t = r["time"]
     assert not r["contactor_closed"][t < 0.999].any()
@@ -63,7 +63,7 @@ def test_contactor_closes_after_precharge_time(path):
 
 
 def test_charged_start_skips_precharge(path):
-    r = sim(path, 0.1, step=1e-3, start={"v_dc": 750.0}, outputs=("contactor_closed", "v_dc", "i_line"))
+    r = sim(path, 0.1, step=1e-3, start={"v_dc_start": 750.0}, outputs=("contactor_closed", "v_dc", "i_line"))
     assert r["contactor_closed"].all()
     assert np.allclose(r["v_dc"], 750.0) and np.allclose(r["i_line"], 0.0, atol=1e-9)
 
@@ -84,7 +84,7 @@ def test_l1_c_ringing_after_load_step(path):
     """A 200 A load step rings at the damped L1-C frequency
     sqrt(1/(L1*C) - (R1/(2*L1))^2) = 35.8 Hz and settles at U - R1*I."""
     i_load = 200.0
-    r = sim(path, 0.3, step=1e-4, start={"v_dc": U}, inputs={"i_load_1": i_load / 2, "i_load_2": i_load / 2})
+    r = sim(path, 0.3, step=1e-4, start={"v_dc_start": U}, inputs={"i_load_1": i_load / 2, "i_load_2": i_load / 2})
     i_exp, v_exp = _lc_step_response(r["time"], i_load)
     assert np.max(np.abs(r["v_dc"] - v_exp)) < 0.05        # V
     assert np.max(np.abs(r["i_line"] - i_exp)) < 0.2        # A
@@ -100,7 +100,7 @@ def test_l1_c_ringing_after_load_step(path):
 def test_receptive_line_takes_regenerated_current(path):
     """Braking current of 300 A returns into the line: v_dc = U + R1*300, energy
     returned grows at U*300 W."""
-    r = sim(path, 0.5, step=1e-4, start={"v_dc": U}, inputs={"i_load_1": -150.0, "i_load_2": -150.0},
+    r = sim(path, 0.5, step=1e-4, start={"v_dc_start": U}, inputs={"i_load_1": -150.0, "i_load_2": -150.0},
             outputs=("v_dc", "i_line", "e_regen", "e_line", "e_brake_resistor"))
     assert r["v_dc"][-1] == pytest.approx(U + R1 * 300, abs=0.05)
     assert r["i_line"][-1] == pytest.approx(-300.0, abs=0.05)
@@ -115,7 +115,7 @@ def test_receptive_line_takes_regenerated_current(path):
 def test_non_receptive_line_routes_energy_to_brake_resistor(path):
     """With the line diode blocking, v_dc rises until the chopper burns the 300 A:
     duty = (v-880)/20, duty*v/R_br = 300, so v = (880 + sqrt(880^2 + 4*20*2*300))/2."""
-    r = sim(path, 3.0, step=1e-4, start={"v_dc": U, "receptive_line": False},
+    r = sim(path, 3.0, step=1e-4, start={"v_dc_start": U, "receptive_line": False},
             inputs={"i_load_1": -150.0, "i_load_2": -150.0},
             outputs=("v_dc", "i_line", "e_brake_resistor", "e_regen", "duty_chopper"))
     r_br, v_on, span, i_reg = 2.0, 880.0, 20.0, 300.0
@@ -132,7 +132,7 @@ def test_non_receptive_line_routes_energy_to_brake_resistor(path):
 def test_energy_balance_of_precharge(path):
     """Energy from the line = energy stored in C and L1 + energy burnt in the
     resistors, at every instant (including the ringing after the contactor closes)."""
-    r = sim(path, 2.0, step=1e-4, start={"v_dc": 0.0},
+    r = sim(path, 2.0, step=1e-4, start={"v_dc_start": 0.0},
             outputs=("e_line", "e_capacitor", "e_inductor", "e_loss_line", "v_dc"))
     stored = r["e_capacitor"] + r["e_inductor"] + r["e_loss_line"]
     assert np.max(np.abs(r["e_line"] - stored)) < 1e-4 * C * U**2

@@ -143,7 +143,7 @@ def test_no_slip_limit_reproduces_m_dyn(run):
     accelerates like one body of mass m_stc + Jeqv*ng^2/r0^2, within 0.2 % of m_dyn."""
     V0 = 10.0
     Te = 2000.0
-    r = run(adhesion_variant=1, v_slip_min=1.0, v=V0, omega_w=V0 / r0 * 1.0006,
+    r = run(adhesion_variant=1, v_slip_min=1.0, v_start=V0, omega_w_start=V0 / r0 * 1.0006,
             torque_1=Te / 2, torque_2=Te / 2)
     r.advance(1.0)
     s = r.get("v", "omega_w", "a", "slip")
@@ -158,7 +158,7 @@ def test_no_slip_limit_reproduces_m_dyn(run):
 def test_rigid_option_follows_eq1(run):
     """dynamics_option 1: m_dyn*dV/dt = Te*ng*eta/r0 - F_R (Eq 1, Eq 14)."""
     V0, Te = 5.0, 3000.0
-    r = run(dynamics_option=1, v=V0, omega_w=V0 / r0, torque_1=Te / 2, torque_2=Te / 2,
+    r = run(dynamics_option=1, v_start=V0, omega_w_start=V0 / r0, torque_1=Te / 2, torque_2=Te / 2,
             gradient=2.0)
 
     def rhs(V):
@@ -184,7 +184,7 @@ def test_coasting_deceleration(run, V):
     """Zero torque, no slip at t = 0: a = -(k0 + k1*V + k2*V^2)/m_stc. Once the
     wheelset has settled it decelerates with the vehicle: the rotating inertia and the
     drive friction join in, a = -(F_R + Bm*omega_w*ng/r0)/(m_stc + Jeqv*ng^2/r0^2)."""
-    r = run(v=V, omega_w=V / r0)
+    r = run(v_start=V, omega_w_start=V / r0)
     a0 = -(k0 + k1 * V + k2 * V**2) / M_STC
     assert r["a"] == pytest.approx(a0, rel=1e-9)
     assert r["f_resistance"] == pytest.approx(k0 + k1 * V + k2 * V**2, rel=1e-12)
@@ -202,7 +202,7 @@ def test_coasting_deceleration(run, V):
 def test_resistances_oppose_reverse_motion(run):
     """Decision 7 and Eq 7: backwards, rolling and aerodynamic resistance change sign."""
     V = -5.0
-    r = run(v=V, omega_w=V / r0)
+    r = run(v_start=V, omega_w_start=V / r0)
     got = r.get("f_roll", "f_aero", "f_resistance", "a")
     assert got["f_roll"] == pytest.approx(-(k0 + k1 * 5.0), rel=1e-12)
     assert got["f_aero"] == pytest.approx(-k2 * 25.0, rel=1e-12)
@@ -213,7 +213,7 @@ def test_resistances_oppose_reverse_motion(run):
 def test_gradient_force(run, grad):
     """Decision 5: F_grad = m_stc*g*sin(atan(grad/1000)), uphill positive."""
     V = 8.0
-    r = run(v=V, omega_w=V / r0, gradient=grad)
+    r = run(v_start=V, omega_w_start=V / r0, gradient=grad)
     expected = M_STC * g * math.sin(math.atan(grad / 1000))
     assert r["f_grad"] == pytest.approx(expected, rel=1e-12)  # 1257 N for 2 per mille
     assert r["f_resistance"] == pytest.approx(k0 + k1 * V + k2 * V**2 + expected, rel=1e-12)
@@ -227,11 +227,11 @@ def test_curve_force(run, R, cr1, cr2):
     Cr1/Cr2 = 500/30 below 350 m and 650/55 from 350 m; it opposes the motion."""
     V = 6.0
     expected = cr1 / (R - cr2) * M_STC * g / 1000  # 10476 N at R = 60 m
-    r = run(v=V, omega_w=V / r0, curve_radius=R)
+    r = run(v_start=V, omega_w_start=V / r0, curve_radius=R)
     assert r["f_curve"] == pytest.approx(expected, rel=1e-12)
-    back = run(v=-V, omega_w=-V / r0, curve_radius=R)
+    back = run(v_start=-V, omega_w_start=-V / r0, curve_radius=R)
     assert back["f_curve"] == pytest.approx(-expected, rel=1e-12)
-    straight = run(v=V, omega_w=V / r0, curve_radius=0.0)
+    straight = run(v_start=V, omega_w_start=V / r0, curve_radius=0.0)
     assert straight["f_curve"] == 0.0
 
 
@@ -245,7 +245,7 @@ def test_lambda_opt_and_mu_opt_eq20(run, rail):
     r = run(rail_condition=rail)
     assert r["lambda_opt"] == pytest.approx(lam, rel=1e-12)
     assert r["mu_opt"] == pytest.approx(mu_star, rel=1e-12)
-    # DESIGN decision 4: about 1.18 for all three, peaks 0.279, 0.0975, 0.0279
+    # docs/design.md, decision 4: about 1.18 for all three, peaks 0.279, 0.0975, 0.0279
     assert lam == pytest.approx(1.18, abs=0.02)
     assert mu_star == pytest.approx({0: 0.279, 1: 0.0975, 2: 0.0279}[rail], rel=5e-3)
     pu = run(rail_condition=rail, adhesion_variant=1)
@@ -257,7 +257,7 @@ def test_lambda_opt_and_mu_opt_eq20(run, rail):
 def test_adhesion_curve_eq12_and_slip_eq5(run, lam):
     V = 10.0
     w = V * (1 + lam) / r0  # Eq 5: lambda = (r0*omega_w - V)/V
-    r = run(v=V, omega_w=w)
+    r = run(v_start=V, omega_w_start=w)
     s = r.get("slip", "mu", "f_adhesion", "slip_norm")
     assert s["slip"] == pytest.approx(lam, rel=1e-9)
     mu = mu_eq12(lam, *BURCKHARDT[0])
@@ -272,16 +272,16 @@ def test_adhesion_curve_eq12_and_slip_eq5(run, lam):
 
 def test_slip_denominator_regularised_at_standstill(run):
     """Decision 3: lambda = (r0*omega_w - V)/max(|V|, 0.1 m/s)."""
-    r = run(v=0.0, omega_w=0.02 / r0)
+    r = run(v_start=0.0, omega_w_start=0.02 / r0)
     assert r["slip"] == pytest.approx(0.02 / 0.1, rel=1e-9)
-    r2 = run(v=-4.0, omega_w=-4.4 / r0)  # reverse, wheel spinning backwards faster
+    r2 = run(v_start=-4.0, omega_w_start=-4.4 / r0)  # reverse, wheel spinning backwards faster
     assert r2["slip"] == pytest.approx(-0.4 / 4.0, rel=1e-9)
     assert r2["f_adhesion"] < 0
 
 
 def test_rail_condition_switches_the_curve(run):
     V, lam = 10.0, 0.4
-    r = run(v=V, omega_w=V * (1 + lam) / r0)
+    r = run(v_start=V, omega_w_start=V * (1 + lam) / r0)
     for rail in (0, 1, 2, 0):
         r.s.setInteger([r.fmu.vr("rail_condition")], [rail])
         assert r["mu"] == pytest.approx(mu_eq12(lam, *BURCKHARDT[rail]), rel=1e-9)
@@ -306,7 +306,7 @@ def test_constant_torque_creep_settles_where_mu_matches(run, rail):
     wheelset inertia J' = Jeqv*ng^2/r0^2*(1 + lambda):
         F_a = (m_stc*(Te - Bm*omega_w)*ng/r0 + J'*F_R)/(m_stc + J')."""
     V0, Te = 5.0, 1300.0
-    r = run(v=V0, omega_w=V0 / r0, torque_1=Te / 2, torque_2=Te / 2, rail_condition=rail)
+    r = run(v_start=V0, omega_w_start=V0 / r0, torque_1=Te / 2, torque_2=Te / 2, rail_condition=rail)
     r.advance(3.0)
     s = r.get("v", "omega_w", "slip", "mu", "f_adhesion", "a")
     jp = JEQV * ng**2 / r0**2 * (1 + s["slip"])
@@ -346,7 +346,7 @@ def test_braked_vehicle_on_a_grade_only_creeps(run):
 def test_stopping_does_not_reverse(run, f_brake):
     """Coasting (or braking) to a stop on level track ends at rest, never backwards."""
     V0 = 0.5 if f_brake == 0 else 2.0
-    r = run(v=V0, omega_w=V0 / r0, f_brake=f_brake)
+    r = run(v_start=V0, omega_w_start=V0 / r0, f_brake=f_brake)
     rows = r.advance(40.0 if f_brake == 0 else 5.0, h=0.05, record=("v", "x", "omega_w"))
     v, x, w = rows[:, 1], rows[:, 2], rows[:, 3]
     assert v.min() > -1e-9
@@ -367,7 +367,7 @@ def test_energy_integrals_close(run, rigid):
     + brake + e_loss (creep, drive friction, gear loss in the rigid option), from the
     power balance of Eq 10 (Eq 1 in the rigid option)."""
     V0 = 4.0
-    r = run(v=V0, omega_w=V0 / r0, torque_1=900.0, torque_2=900.0, gradient=2.0,
+    r = run(v_start=V0, omega_w_start=V0 / r0, torque_1=900.0, torque_2=900.0, gradient=2.0,
             curve_radius=400.0, f_brake=3000.0, dynamics_option=rigid)
     ke0 = r["e_kinetic"]
     if rigid:
@@ -399,7 +399,7 @@ def test_energy_integrals_close(run, rigid):
 
 @pytest.mark.parametrize("R", [30.0, 12.0, -100.0])
 def test_curve_radius_at_or_below_cr2_is_rejected(fmu, run, capsys, R):
-    r = run(v=5.0, omega_w=5.0 / r0)
+    r = run(v_start=5.0, omega_w_start=5.0 / r0)
     with pytest.raises(FMICallException):
         r.set(curve_radius=R)
     out = capsys.readouterr().out

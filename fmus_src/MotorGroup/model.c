@@ -1,5 +1,5 @@
 /* MotorGroup physics. Paper section 1 (control structure), section 2.2 (power circuit,
- * Figures 2 and 3), Eq 13/16 (flux), Eq 15 (torque); DESIGN.md section 3 and
+ * Figures 2 and 3), Eq 13/16 (flux), Eq 15 (torque); docs/design.md#interface-contract and
  * decisions 8 (flux), 9 (Rq), 10 (Kt, Ke), 11 (DC-link current), 13 (excitation
  * source), 14 (gains).
  *
@@ -58,7 +58,7 @@ static double flux_magnitude(const ModelData *m, double saturation, double i_q) 
     return s > 0.0 ? s / 100.0 : 0.0;
 }
 
-/* Eq 13 / 16 (DESIGN decision 8): phi(i_f, i_q), signed like i_f. */
+/* Eq 13 / 16 (docs/design.md, decision 8): phi(i_f, i_q), signed like i_f. */
 static double flux(const ModelData *m, double i_f, double i_q) {
     const double p = flux_magnitude(m, flux_saturation(m, i_f), i_q);
     return i_f < 0.0 ? -p : p;

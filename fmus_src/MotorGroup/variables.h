@@ -3,7 +3,7 @@
  * link, with the armature current loop, the excitation loop with field weakening,
  * the saturating flux with armature reaction (Eq 13/16) and field reversal for
  * electric braking. Paper sections 1 and 2.2, Figures 2 and 3, Eq 13 to 16;
- * DESIGN.md section 3 and decisions 8 to 11, 13, 14. The vehicle uses two instances. */
+ * docs/design.md#interface-contract and decisions 8 to 11, 13, 14. The vehicle uses two instances. */
 #ifndef MOTORGROUP_VARIABLES_H
 #define MOTORGROUP_VARIABLES_H
 
@@ -32,20 +32,20 @@
     X(T_REAL, L2, C_PARAMETER, V_FIXED, I_EXACT, 3e-3, 0, INF, "H", "TMI filter (motor current smoothing) inductance (Table 1)") \
     X(T_REAL, R2, C_PARAMETER, V_FIXED, I_EXACT, 0.0328, 0, INF, "Ohm", "TMI filter winding resistance (Table 1)") \
     X(T_REAL, Lq, C_PARAMETER, V_FIXED, I_EXACT, 2e-3, 1e-7, INF, "H", "Equivalent armature inductance of the group (Table 1)") \
-    X(T_REAL, Rq, C_PARAMETER, V_FIXED, I_EXACT, 1.128, 1e-6, INF, "Ohm", "Equivalent armature resistance of the whole group, two motors in series (Table 1 as printed, DESIGN decision 9; the realistic scenario uses 0.1128)") \
+    X(T_REAL, Rq, C_PARAMETER, V_FIXED, I_EXACT, 1.128, 1e-6, INF, "Ohm", "Equivalent armature resistance of the whole group, two motors in series (Table 1 as printed, docs/design.md, decision 9; the realistic scenario uses 0.1128)") \
     X(T_REAL, Kt, C_PARAMETER, V_FIXED, I_EXACT, 144, 1e-6, INF, "N.m/A", "Motor torque constant: each motor gives Kt*phi*i_a (Eq 15), the group 2*Kt*phi*i_a (Table 1)") \
-    X(T_REAL, Ke, C_PARAMETER, V_FIXED, I_EXACT, 142.85, 1e-6, INF, "V.s/rad", "Motor induced-voltage constant: each motor induces Ke*phi*omega_m, the group 2*Ke*phi*omega_m (Table 1; kept apart from Kt as printed, DESIGN decision 10: Kt/Ke = 1.008 makes torque*omega 0.8 % larger than e_b*i_a)") \
-    X(T_REAL, uf, C_PARAMETER, V_FIXED, I_EXACT, 267, 1e-3, INF, "V", "Limit of the ideal controlled excitation source, v_f in [-uf, uf] (Table 1, DESIGN decision 13)") \
+    X(T_REAL, Ke, C_PARAMETER, V_FIXED, I_EXACT, 142.85, 1e-6, INF, "V.s/rad", "Motor induced-voltage constant: each motor induces Ke*phi*omega_m, the group 2*Ke*phi*omega_m (Table 1; kept apart from Kt as printed, docs/design.md, decision 10: Kt/Ke = 1.008 makes torque*omega 0.8 % larger than e_b*i_a)") \
+    X(T_REAL, uf, C_PARAMETER, V_FIXED, I_EXACT, 267, 1e-3, INF, "V", "Limit of the ideal controlled excitation source, v_f in [-uf, uf] (Table 1, docs/design.md, decision 13)") \
     X(T_REAL, Rf, C_PARAMETER, V_FIXED, I_EXACT, 11.72, 1e-6, INF, "Ohm", "Excitation circuit resistance of the group (Table 1)") \
     X(T_REAL, Lf, C_PARAMETER, V_FIXED, I_EXACT, 14, 1e-7, INF, "H", "Excitation circuit inductance of the group (Table 1)") \
-    X(T_REAL, a, C_PARAMETER, V_FIXED, I_EXACT, 2.6, 0, INF, "1", "Magnetisation curve saturation coefficient: phi = sign(i_f)*max(0, a*(1-exp(-b*|i_f|)) - aa*|i_a|^nn)/100 Wb (Eq 13, Table 1, DESIGN decision 8)") \
+    X(T_REAL, a, C_PARAMETER, V_FIXED, I_EXACT, 2.6, 0, INF, "1", "Magnetisation curve saturation coefficient: phi = sign(i_f)*max(0, a*(1-exp(-b*|i_f|)) - aa*|i_a|^nn)/100 Wb (Eq 13, Table 1, docs/design.md, decision 8)") \
     X(T_REAL, b, C_PARAMETER, V_FIXED, I_EXACT, 0.08563, 1e-9, INF, "1/A", "Magnetisation curve exponent coefficient of Eq 13 (Table 1)") \
     X(T_REAL, aa, C_PARAMETER, V_FIXED, I_EXACT, 0.000021, 0, INF, "1", "Armature reaction coefficient of Eq 13 (Table 1; multiplies |i_a|^nn with i_a in A)") \
     X(T_REAL, nn, C_PARAMETER, V_FIXED, I_EXACT, 1.5345, 0, 10, "1", "Armature reaction exponent of Eq 13 (Table 1; Eq 16 prints 1.534537, the same curve)") \
     X(T_REAL, iref, C_PARAMETER, V_FIXED, I_EXACT, 460, 1e-3, INF, "A", "Maximum armature current reference when motoring (Table 1); sets the locked-rotor torque 2*Kt*phi*iref") \
     X(T_REAL, iqm, C_PARAMETER, V_FIXED, I_EXACT, 500, 1e-3, INF, "A", "Maximum armature current reference in electric braking (Table 1; our reading: the current-reference maximum of section 2.2 at which the mechanical brake is blended in)") \
     X(T_REAL, iv_rf, C_PARAMETER, V_FIXED, I_EXACT, 0.75, 1e-6, INF, "A", "Field-reversal current threshold (Table 1 value; the paper gives no meaning, our reading): the field is reversed only once the armature current is below iv_rf, and the armature current is re-established once the reversed field current exceeds iv_rf") \
-    /* Control (DESIGN decision 14: gains are not in the paper) */ \
+    /* Control (docs/design.md, decision 14: gains are not in the paper) */ \
     X(T_REAL, f_current, C_PARAMETER, V_FIXED, I_EXACT, 20, 1e-3, INF, "Hz", "Armature current loop bandwidth: PI with pole-zero cancellation of (Lq+L2, Rq+R2) plus feed-forward of e_b, so i_a/i_a_ref = 1/(1 + s/(2*pi*f_current)); back-calculation anti-windup with time constant Ti = (Lq+L2)/(Rq+R2)") \
     X(T_REAL, f_field, C_PARAMETER, V_FIXED, I_EXACT, 1, 1e-3, INF, "Hz", "Field current loop bandwidth: PI with pole-zero cancellation of (Lf, Rf), so i_f/i_f_ref = 1/(1 + s/(2*pi*f_field)) while the source is not at +-uf; back-calculation anti-windup with Ti = Lf/Rf") \
     X(T_REAL, f_weakening, C_PARAMETER, V_FIXED, I_EXACT, 0.3, 1e-4, INF, "Hz", "Field-weakening (induced-voltage) loop: integral gain ki_eb = 2*pi*f_weakening of the PI from e_b_ref - |e_b| to the field current reference; crossover about 0.3 Hz with the 1 Hz field loop inside (phase margin about 90 deg)") \
@@ -56,6 +56,9 @@
     X(T_REAL, torque_deadband, C_PARAMETER, V_FIXED, I_EXACT, 20, 0, INF, "N.m", "A field reversal is started when torque_ref passes this far to the other side of zero (hysteresis against chattering reversals)") \
     X(T_BOOLEAN, pwm, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 1, "", "False: averaged chopper (duty-cycle model, default). True: switched GTO at f_pwm: the duty command is sampled at each valley of a triangle carrier (a time event) and compared with the carrier, each crossing an event; set solver_step to about 1e-5 s or less in Co-Simulation") \
     X(T_REAL, f_pwm, C_PARAMETER, V_FIXED, I_EXACT, 138, 1, 1e5, "Hz", "GTO switching frequency of the PWM option (paper section 2.2: 69 to 207 Hz)") \
+    /* Initial conditions (the states' starts are calculated from these) */ \
+    X(T_REAL, i_a_start, C_PARAMETER, V_FIXED, I_EXACT, 0, -INF, INF, "A", "Initial armature current i_a; the current PI integrator x_current starts at (Rq+R2)*i_a_start, the voltage that holds it") \
+    X(T_REAL, i_f_start, C_PARAMETER, V_FIXED, I_EXACT, 0, -INF, INF, "A", "Initial excitation current i_f. 0: de-energised at power-on, the source then builds the field with Lf/Rf = 1.19 s to uf/Rf = 22.8 A while the chopper waits for i_f > iv_rf (paper section 2.2: the excitation rises to about 22 A before the motors act). uf/Rf = 22.78157 A: the field established at the start. The field PI integrator x_field starts at the excitation voltage that holds i_f_start, Rf*i_f_start limited to +-uf") \
     /* Gains calculated from the bandwidths */ \
     X(T_REAL, kp_current, C_CALCULATED_PARAMETER, V_FIXED, I_CALCULATED, 0, -INF, INF, "Ohm", "Armature current PI proportional gain, 2*pi*f_current*(Lq+L2) (0.628 V/A with Table 1)") \
     X(T_REAL, ki_current, C_CALCULATED_PARAMETER, V_FIXED, I_CALCULATED, 0, -INF, INF, "Ohm/s", "Armature current PI integral gain, 2*pi*f_current*(Rq+R2) (145.9 V/(A.s) with Table 1)") \
@@ -63,19 +66,19 @@
     X(T_REAL, ki_field, C_CALCULATED_PARAMETER, V_FIXED, I_CALCULATED, 0, -INF, INF, "Ohm/s", "Field current PI integral gain, 2*pi*f_field*Rf (73.6 V/(A.s) with Table 1)") \
     X(T_REAL, ki_eb, C_CALCULATED_PARAMETER, V_FIXED, I_CALCULATED, 0, -INF, INF, "1/s", "Field-weakening PI integral gain, 2*pi*f_weakening (1.885 1/s), on the scheduled error (A)") \
     /* Continuous states */ \
-    X(T_REAL, i_a, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "A", "Armature current of the group (both motors in series carry it); >= 0, the GTO and the diodes conduct one way") \
-    X(T_REAL, i_f, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "A", "Excitation current, negative when the field is reversed for braking. Start 0: de-energised at power-on, the source then builds the field with Lf/Rf = 1.19 s to uf/Rf = 22.8 A while the chopper waits for i_f > iv_rf (paper section 2.2: the excitation rises to about 22 A before the motors act). To start with the field established set i_f = uf/Rf = 22.78 A and x_field = uf = 267 V") \
-    X(T_REAL, x_current, C_LOCAL, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "V", "Integral part of the armature current PI (armature voltage command beyond the e_b feed-forward)") \
-    X(T_REAL, x_field, C_LOCAL, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "V", "Integral part of the field current PI (excitation voltage command). At full field it settles at uf (the saturated equilibrium); start it at uf = 267 V together with i_f = uf/Rf for an established field") \
+    X(T_REAL, i_a, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", "Armature current of the group (both motors in series carry it); >= 0, the GTO and the diodes conduct one way (state; starts at i_a_start)") \
+    X(T_REAL, i_f, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", "Excitation current, negative when the field is reversed for braking (state; starts at i_f_start, see there for an established field)") \
+    X(T_REAL, x_current, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "V", "Integral part of the armature current PI (armature voltage command beyond the e_b feed-forward); starts at (Rq+R2)*i_a_start") \
+    X(T_REAL, x_field, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "V", "Integral part of the field current PI (excitation voltage command). At full field it settles at uf (the saturated equilibrium); starts at Rf*i_f_start limited to +-uf (uf = 267 V for i_f_start = uf/Rf)") \
     X(T_REAL, x_weakening, C_LOCAL, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "A", "Integral part of the field-weakening PI: field current reference change from if_max (0 = full field, negative = weakened)") \
     X(T_REAL, e_dc, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy drawn from the DC link, integral of v_dc*i_dc (negative net = regenerated)") \
     X(T_REAL, e_mech, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Mechanical energy delivered at the shaft, integral of torque*omega_m (negative when braking)") \
     X(T_REAL, e_loss_armature, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy dissipated in the armature circuit, integral of (Rq+R2)*i_a^2") \
-    X(T_REAL, e_field, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy delivered by the excitation source, integral of v_f*i_f (separate ideal source, not drawn from the DC link: DESIGN decision 13)") \
+    X(T_REAL, e_field, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy delivered by the excitation source, integral of v_f*i_f (separate ideal source, not drawn from the DC link: docs/design.md, decision 13)") \
     X(T_REAL, e_loss_field, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy dissipated in the excitation circuit, integral of Rf*i_f^2") \
     /* Algebraic outputs */ \
     X(T_REAL, torque, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "N.m", "Electromagnetic torque of the group, 2*Kt*phi*i_a (two motors in series carry the same current)") \
-    X(T_REAL, i_dc, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", "Current drawn from the DC link: duty*i_a motoring, -(1-duty)*i_a braking (DESIGN decision 11); the switched current with pwm") \
+    X(T_REAL, i_dc, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", "Current drawn from the DC link: duty*i_a motoring, -(1-duty)*i_a braking (docs/design.md, decision 11); the switched current with pwm") \
     X(T_REAL, phi, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "Wb", "Magnetic flux per motor, Eq 13 with saturation and armature reaction; sign of i_f") \
     X(T_REAL, e_b, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "V", "Induced voltage of the group, 2*Ke*phi*omega_m (negative when braking)") \
     X(T_REAL, duty, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, 0, 1, "1", "GTO duty cycle (averaged command; with pwm the carrier compares with it)") \
@@ -126,6 +129,16 @@
     S(e_loss_armature, der_e_loss_armature) \
     S(e_field, der_e_field) \
     S(e_loss_field, der_e_loss_field)
+
+/* Initial conditions from parameters (model.h): the currents, and the PI integrators
+ * at the values that hold those currents steady (their errors zero): the armature
+ * voltage (Rq+R2)*i_a beyond e_b, the excitation voltage Rf*i_f within the source's
+ * +-uf. x_weakening (0 = full field) and the energy integrals keep their start 0. */
+#define MODEL_STATE_STARTS(P) \
+    P(i_a, m->i_a_start) \
+    P(i_f, m->i_f_start) \
+    P(x_current, (m->Rq + m->R2) * m->i_a_start) \
+    P(x_field, fmin(m->uf, fmax(-m->uf, m->Rf * m->i_f_start)))
 
 /* Discrete state of the field-reversal sequence and of the switched chopper. */
 typedef struct {

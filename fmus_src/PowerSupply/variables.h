@@ -1,6 +1,6 @@
 /* PowerSupply: DC line (L1, R1), pre-charge resistor and contactor, filter capacitor
  * C, braking chopper with resistor (overvoltage protection). Paper section 2.2,
- * Figure 2, Eq 17; DESIGN.md section 3 and decisions 12. */
+ * Figure 2, Eq 17; docs/design.md#interface-contract and decision 12. */
 #ifndef POWERSUPPLY_VARIABLES_H
 #define POWERSUPPLY_VARIABLES_H
 
@@ -21,13 +21,15 @@
     X(T_REAL, R1, C_PARAMETER, V_FIXED, I_EXACT, 0.1, 1e-6, INF, "Ohm", "Line/input filter resistance (Table 1)") \
     X(T_REAL, r_precharge, C_PARAMETER, V_FIXED, I_EXACT, 20.25, 1e-3, INF, "Ohm", "Capacitor charging resistor CR (section 2.2: 37 A peak at 750 V)") \
     X(T_REAL, t_precharge, C_PARAMETER, V_FIXED, I_EXACT, 1.0, 0, INF, "s", "Time after start at which the main contactor closes and bypasses the charging resistor (section 2.2: about 1 s)") \
-    X(T_REAL, precharge_below, C_PARAMETER, V_FIXED, I_EXACT, 0.9, 0, 1, "1", "The pre-charge sequence runs when the start value of v_dc is below this fraction of u_line; otherwise the capacitor starts charged") \
-    X(T_BOOLEAN, receptive_line, C_PARAMETER, V_FIXED, I_EXACT, 1, 0, 1, "", "True: the line accepts regenerated energy (DESIGN decision 12). False: a line diode blocks reverse current and the braking chopper burns the energy") \
+    X(T_REAL, precharge_below, C_PARAMETER, V_FIXED, I_EXACT, 0.9, 0, 1, "1", "The pre-charge sequence runs when v_dc_start is below this fraction of u_line; otherwise the capacitor starts charged") \
+    X(T_REAL, v_dc_start, C_PARAMETER, V_FIXED, I_EXACT, 750, -INF, INF, "V", "Initial filter-capacitor voltage v_dc: 750 = charged (uc0), 0 = empty, which runs the pre-charge") \
+    X(T_REAL, i_line_start, C_PARAMETER, V_FIXED, I_EXACT, 0, -INF, INF, "A", "Initial line current i_line") \
+    X(T_BOOLEAN, receptive_line, C_PARAMETER, V_FIXED, I_EXACT, 1, 0, 1, "", "True: the line accepts regenerated energy (docs/design.md, decision 12). False: a line diode blocks reverse current and the braking chopper burns the energy") \
     X(T_REAL, r_brake, C_PARAMETER, V_FIXED, I_EXACT, 2.0, 1e-3, INF, "Ohm", "Braking (overvoltage) resistor BR/PR (not in Table 1: 450 A at 900 V)") \
     X(T_REAL, v_chopper_on, C_PARAMETER, V_FIXED, I_EXACT, 880, 0, INF, "V", "Capacitor voltage at which the braking chopper starts to conduct") \
     X(T_REAL, v_chopper_full, C_PARAMETER, V_FIXED, I_EXACT, 900, 0, INF, "V", "Capacitor voltage at which the braking chopper conducts fully (the cap on v_dc)") \
-    X(T_REAL, v_dc, C_OUTPUT, V_CONTINUOUS, I_EXACT, 750, -INF, INF, "V", "Filter-capacitor (DC-link) voltage; start value 750 = charged (uc0), 0 = empty, runs the pre-charge") \
-    X(T_REAL, i_line, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "A", "Line current into the vehicle (negative when regenerating into the line)") \
+    X(T_REAL, v_dc, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "V", "Filter-capacitor (DC-link) voltage (state; starts at v_dc_start)") \
+    X(T_REAL, i_line, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", "Line current into the vehicle, negative when regenerating into the line (state; starts at i_line_start)") \
     X(T_REAL, e_line, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Net energy taken from the line, integral of u_line*i_line") \
     X(T_REAL, e_regen, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy returned to the line, integral of u_line*max(0, -i_line)") \
     X(T_REAL, e_brake_resistor, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy dissipated in the braking resistor") \
@@ -56,6 +58,11 @@
     S(e_regen, der_e_regen) \
     S(e_brake_resistor, der_e_brake_resistor) \
     S(e_loss_line, der_e_loss_line)
+
+/* Initial conditions from parameters (model.h); the energy integrals start at 0. */
+#define MODEL_STATE_STARTS(P) \
+    P(v_dc, m->v_dc_start) \
+    P(i_line, m->i_line_start)
 
 typedef struct {
     double t_close; /* time at which the main contactor closes */

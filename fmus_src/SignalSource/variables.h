@@ -1,7 +1,7 @@
 /* SignalSource: a generic, physics-free table source for scenario signals (speed
  * profile, gradient, curve radius, rail condition, line voltage), so that a system
  * exported as an SSP (orchestrator/ssp.py) carries its signals in a plain FMU that
- * any FMI master can run. Not one of the four contract FMUs of DESIGN.md section 3.
+ * any FMI master can run. Not one of the four contract FMUs of docs/design.md#interface-contract.
  *
  * SS_CHANNELS channels, each a table of up to SS_MAX_BREAKPOINTS breakpoints:
  *   chC_n              number of breakpoints used (1 .. SS_MAX_BREAKPOINTS)

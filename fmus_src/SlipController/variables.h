@@ -1,6 +1,6 @@
 /* SlipController: the driver/traction loop with brake blending (paper section 1 and
  * end of section 2.2) and the modified super-twisting slip controller (section 2.3,
- * Eq 19 to 21, Table 1). DESIGN.md section 3 and decisions 4, 14, 15. */
+ * Eq 19 to 21, Table 1). docs/design.md#interface-contract and decisions 4, 14, 15. */
 #ifndef SLIPCONTROLLER_VARIABLES_H
 #define SLIPCONTROLLER_VARIABLES_H
 

@@ -1,6 +1,6 @@
 /* VehicleDynamics physics. Paper section 2.1, Eq 1 to 12 with Table 1.
  *
- * Two degrees of freedom (DESIGN decision 2): the vehicle mass m_stc and the
+ * Two degrees of freedom (docs/design.md, decision 2): the vehicle mass m_stc and the
  * equivalent motored wheelset (all l driven wheelsets lumped, inertia Jeqv referred
  * to the motor shaft) are coupled by the wheel-rail adhesion force F_a:
  *     m_stc * dV/dt            = F_a - F_R - F_brake                 (Newton, Eq 1/2)

@@ -1,5 +1,5 @@
 /* VehicleDynamics: longitudinal vehicle and equivalent wheelset with wheel-rail
- * adhesion. Paper section 2.1, Eq 1 to 12, Table 1; DESIGN.md section 3 and
+ * adhesion. Paper section 2.1, Eq 1 to 12, Table 1; docs/design.md#interface-contract and
  * decisions 1 to 7. */
 #ifndef VEHICLEDYNAMICS_VARIABLES_H
 #define VEHICLEDYNAMICS_VARIABLES_H
@@ -73,13 +73,17 @@
     X(T_REAL, Cr2_large, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_CR2_LARGE, 0, INF, "m", "Roeckl Cr2 for R >= curve_radius_switch (Eq 9)") \
     X(T_REAL, Cr1_small, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_CR1_SMALL, 0, INF, "m", "Roeckl Cr1 for R < curve_radius_switch (Eq 9)") \
     X(T_REAL, Cr2_small, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_CR2_SMALL, 0, INF, "m", "Roeckl Cr2 for R < curve_radius_switch (Eq 9)") \
-    /* ---- model options (DESIGN section 4) ---- */ \
+    /* ---- model options (docs/design.md, decisions 1 to 4) ---- */ \
     X(T_INTEGER, normal_load_option, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 1, "", "Normal load of the adhesion (decision 1): 0 = the l motored of n*m axles carry (l/(n*m))*m_stc*g; 1 = Eq 11 literal, m_stc*g*l") \
     X(T_INTEGER, adhesion_variant, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 1, "", "Burckhardt curve (decision 4): 0 = Table 1 literal (lambda* about 1.18); 1 = per-unit, alpha2 and alpha3 times 100 (lambda* about 0.012)") \
     X(T_INTEGER, dynamics_option, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 1, "", "Degrees of freedom (decision 2): 0 = vehicle and wheelset coupled by adhesion (Eq 10 to 12); 1 = rigid, no slip, Eq 1 with m_dyn of Eq 3 at slip 0") \
     X(T_REAL, v_slip_min, C_PARAMETER, V_FIXED, I_EXACT, 0.1, 1e-6, INF, "m/s", "Regularisation of the slip denominator, max(|V|, v_slip_min) (decision 3); raise it (about 1 m/s) with the per-unit adhesion to keep the creep dynamics stable at solver_step") \
     X(T_REAL, v_stiction, C_PARAMETER, V_FIXED, I_EXACT, 0.01, 1e-6, INF, "m/s", "Speed band of the static-friction regularisation: rolling resistance, curve resistance and the brake act as F*tanh(V/v_stiction), so they hold a vehicle at rest without pushing it backwards (decision 7)") \
     X(T_REAL, rigid_sync_time, C_PARAMETER, V_FIXED, I_EXACT, 0.1, 1e-6, INF, "s", "Rigid option only: time constant with which omega_w is pulled to V/r0 if the start values disagree") \
+    /* ---- initial conditions (the states' starts are calculated from these) ---- */ \
+    X(T_REAL, v_start, C_PARAMETER, V_FIXED, I_EXACT, 0, -INF, INF, "m/s", "Initial vehicle speed V") \
+    X(T_REAL, x_start, C_PARAMETER, V_FIXED, I_EXACT, 0, -INF, INF, "m", "Initial distance travelled x (the track position of the position tables)") \
+    X(T_REAL, omega_w_start, C_PARAMETER, V_FIXED, I_EXACT, 0, -INF, INF, "rad/s", "Initial angular speed of the equivalent motored wheelset; v_start/r0 rolls without slip") \
     /* ---- calculated parameters ---- */ \
     X(T_REAL, m_stc, C_CALCULATED_PARAMETER, V_FIXED, I_CALCULATED, 0, -INF, INF, "kg", "Total static mass (Eq 4)") \
     X(T_REAL, Jm, C_CALCULATED_PARAMETER, V_FIXED, I_CALCULATED, 0, -INF, INF, "kg.m2", "Total motor inertia mr*rr^2*l/2 (text after Eq 3)") \
@@ -87,10 +91,10 @@
     X(T_REAL, m_dyn, C_CALCULATED_PARAMETER, V_FIXED, I_CALCULATED, 0, -INF, INF, "kg", "Effective (dynamic) mass of Eq 3 at slip 0") \
     X(T_REAL, f_normal, C_CALCULATED_PARAMETER, V_FIXED, I_CALCULATED, 0, -INF, INF, "N", "Normal load of the adhesion force on the motored wheels (decision 1, normal_load_option)") \
     X(T_REAL, tau_creep_min, C_CALCULATED_PARAMETER, V_FIXED, I_CALCULATED, 0, -INF, INF, "s", "Smallest time constant of the wheel creep (at |V| <= v_slip_min, steepest rail condition): v_slip_min/(dmu/dlambda(0)*f_normal*(r0^2/(Jeqv*ng^2) + 1/m_stc)); the ode5 solver_step must stay below about 3*tau_creep_min") \
-    /* ---- states (initial conditions settable) ---- */ \
-    X(T_REAL, v, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "m/s", "Vehicle speed V (state; start value = initial speed)") \
-    X(T_REAL, x, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "m", "Distance travelled (state)") \
-    X(T_REAL, omega_w, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "rad/s", "Angular speed of the equivalent motored wheelset (state; start value = initial wheel speed)") \
+    /* ---- states ---- */ \
+    X(T_REAL, v, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "m/s", "Vehicle speed V (state; starts at v_start)") \
+    X(T_REAL, x, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "m", "Distance travelled (state; starts at x_start)") \
+    X(T_REAL, omega_w, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "rad/s", "Angular speed of the equivalent motored wheelset (state; starts at omega_w_start)") \
     X(T_REAL, e_motor_in, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Mechanical energy delivered by the motors, integral of Te*omega_m (negative when braking electrically)") \
     X(T_REAL, e_resistance, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Work against the running resistance (rolling, aerodynamic, curve), integral of (f_roll + f_aero + f_curve)*v; the gradient part of F_R is e_potential") \
     X(T_REAL, e_potential, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Potential energy gained on gradients, integral of f_grad*v") \
@@ -144,6 +148,12 @@
     S(e_slip, der_e_slip) \
     S(e_bearing, der_e_bearing) \
     S(e_gear, der_e_gear)
+
+/* Initial conditions from parameters (model.h); the energy integrals start at 0. */
+#define MODEL_STATE_STARTS(P) \
+    P(v, m->v_start) \
+    P(x, m->x_start) \
+    P(omega_w, m->omega_w_start)
 
 typedef struct {
     /* Burckhardt parameters (Eq 12) of dry, wet, low, with the per-unit scaling of

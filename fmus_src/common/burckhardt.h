@@ -17,7 +17,7 @@
 #define BURCKHARDT_A2_LOW 2.0147
 #define BURCKHARDT_A3_LOW 0.0075
 
-/* DESIGN decision 4: the per-unit variant multiplies a2 and a3 by 100, which moves
+/* docs/design.md, decision 4: the per-unit variant multiplies a2 and a3 by 100, which moves
  * the optimum to about 1.2 % creep and keeps the peak mu. */
 #define BURCKHARDT_PER_UNIT_SCALE 100.0
 
@@ -25,7 +25,7 @@ typedef struct {
     double a1, a2, a3;
 } Burckhardt;
 
-/* Eq 12 with the curve clamped at 0 beyond its zero crossing (DESIGN decision 4);
+/* Eq 12 with the curve clamped at 0 beyond its zero crossing (docs/design.md, decision 4);
  * odd in the slip. */
 static inline double burckhardt_mu(const Burckhardt *p, double slip) {
     const double s = fabs(slip);

@@ -40,7 +40,7 @@
 #define VEHICLE_K2 5.184       /* aerodynamic drag [N.s2/m2] (Eq 7) */
 #define VEHICLE_BM 2.0         /* viscous friction of the wheelset drive [N.m.s/rad] (Eq 10) */
 
-/* Röckl curve resistance (Eq 9), in N per kN of weight (DESIGN decision 6). */
+/* Röckl curve resistance (Eq 9), in N per kN of weight (docs/design.md, decision 6). */
 #define VEHICLE_CURVE_R_SWITCH 350.0 /* radius [m] separating the two Röckl sets */
 #define VEHICLE_CR1_LARGE 650.0      /* R >= 350 m */
 #define VEHICLE_CR2_LARGE 55.0

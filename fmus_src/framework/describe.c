@@ -374,10 +374,33 @@ static int describe_build(void) {
     return 0;
 }
 
+/* A state has initial="calculated" exactly when MODEL_STATE_STARTS gives its start
+ * (model.h); otherwise it would silently start at 0, or its start be calculated while
+ * the description lets a master set it. */
+static int check_state_starts(void) {
+    int k, bad = 0;
+    for (k = 0; k < NUMBER_OF_VARIABLES; k++) {
+        int listed = 0;
+#define P(state, start) listed |= k == VR_##state;
+        MODEL_STATE_STARTS(P)
+#undef P
+        if (!is_state(k) && listed) {
+            fprintf(stderr, "describe: MODEL_STATE_STARTS lists '%s', which is not a state\n", MODEL_VARS[k].name);
+            bad = 1;
+        } else if (is_state(k) && listed != (MODEL_VARS[k].initial == I_CALCULATED)) {
+            fprintf(stderr, "describe: state '%s' %s in MODEL_STATE_STARTS but has initial %s\n", MODEL_VARS[k].name,
+                    listed ? "is" : "is not", listed ? "not calculated" : "calculated");
+            bad = 1;
+        }
+    }
+    return bad;
+}
+
 /* describe [2|3|build]: modelDescription.xml for FMI 2.0 (default) or 3.0, or the
  * FMI 3.0 buildDescription.xml. */
 int main(int argc, char **argv) {
     const char *what = argc > 1 ? argv[1] : "2";
+    if (check_state_starts()) return 1;
     if (!strcmp(what, "2")) return describe_fmi2();
     if (!strcmp(what, "3")) return describe_fmi3();
     if (!strcmp(what, "build")) return describe_build();

@@ -167,10 +167,26 @@ double core_load(Instance *inst, unsigned vr) {
     return v->type == T_REAL ? *(const double *)p : (double)*(const int *)p;
 }
 
+/* The states whose initial value the model calculates from parameters (model.h,
+ * MODEL_STATE_STARTS): set before every model_init of the initialization, so they
+ * follow each parameter the importer sets. */
+static void calculate_start_states(ModelData *m) {
+#define P(state, start) m->state = (start);
+    MODEL_STATE_STARTS(P)
+#undef P
+    (void)m;
+}
+
+/* Initialization values: calculated start states, then the model's discrete modes. */
+static void initialize_model(ModelData *m) {
+    calculate_start_states(m);
+    model_init(m);
+}
+
 /* Bring outputs and derivatives up to date with the inputs. */
 void core_update(Instance *inst) {
     if (!inst->s.dirty) return;
-    if (inst->mode & (M_INSTANTIATED | M_INIT)) model_init(&inst->s.d);
+    if (inst->mode & (M_INSTANTIATED | M_INIT)) initialize_model(&inst->s.d);
     model_calculate(&inst->s.d);
     inst->s.dirty = 0;
 }
@@ -222,7 +238,7 @@ Status core_exit_initialization(Instance *inst) {
         LOG_ERROR(inst, "ExitInitializationMode: inconsistent parameters: %s", msg);
         return ST_ERROR;
     }
-    model_init(&inst->s.d);
+    initialize_model(&inst->s.d);
     model_calculate(&inst->s.d);
     store_indicators(&inst->s.d);
     inst->s.dirty = 0;

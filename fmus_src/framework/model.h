@@ -46,6 +46,19 @@ typedef enum { I_NONE, I_EXACT, I_APPROX, I_CALCULATED } Initial;
 #define MODEL_OUTPUT_DEPENDENCIES(D)
 #endif
 
+/* Initial conditions as parameters (the Modelica convention): a model lists
+ * P(state, start) for each continuous state whose initial value it calculates from
+ * parameters, `start` being an expression of the fields of `m` (e.g. m->v_start, or
+ * the PI integrator value that holds a start current steady). Such a state has
+ * initial = I_CALCULATED in the variable table (describe.c refuses the build
+ * otherwise); the framework sets it from `start` whenever the FMU computes its
+ * initialization values (before model_init), so any importer that sets parameters,
+ * and nothing else, gets the intended start: an SSP parameter binding, libcosim,
+ * fmpy. States not listed keep initial = I_EXACT and the start value a master sets. */
+#ifndef MODEL_STATE_STARTS
+#define MODEL_STATE_STARTS(P)
+#endif
+
 #ifndef MODEL_NUMBER_OF_EVENT_INDICATORS
 #define MODEL_NUMBER_OF_EVENT_INDICATORS 0
 #endif
@@ -113,7 +126,8 @@ extern const size_t DERIVATIVE_OFFSET[NX > 0 ? NX : 1];
 
 /* Initial discrete modes and internals from parameters and start values. Called when
  * leaving initialization mode and before outputs are read during initialization, so
- * it may run more than once and must be idempotent. Must not change states. */
+ * it may run more than once and must be idempotent. Must not change states (the
+ * calculated ones of MODEL_STATE_STARTS are already set when it runs). */
 void model_init(ModelData *m);
 
 /* All algebraic outputs and state derivatives at m->time from states, inputs and

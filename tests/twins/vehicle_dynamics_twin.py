@@ -3,7 +3,7 @@ Co-Simulation): a stand-in for a vendor's FMU from another toolchain (issue 4 it
 
 It shares nothing with the C sources: the equations, Table 1 values and model options
 are written out again here from the paper (Uyulan et al. 2017, Eq 1 to 12, Eq 20,
-Table 1) and DESIGN.md section 4, with the same variable names, start values and
+Table 1) and docs/design.md, decisions 1 to 7, with the same variable names, start values and
 defaults as the C model, and the same integrator: fixed-step Dormand-Prince 5(4)
 (ode5), each communication step split into equal sub-steps no longer than
 ``solver_step`` (default 2.5e-4 s, as the C model).
@@ -31,7 +31,7 @@ TABLE1 = dict(
     a1_low=0.0405, a2_low=2.0147, a3_low=0.0075,
     curve_radius_switch=350.0, Cr1_large=650.0, Cr2_large=55.0, Cr1_small=500.0, Cr2_small=30.0,
 )
-PER_UNIT_SCALE = 100.0  # DESIGN decision 4: per-unit variant, alpha2 and alpha3 times 100
+PER_UNIT_SCALE = 100.0  # docs/design.md, decision 4: per-unit variant, alpha2 and alpha3 times 100
 
 # Dormand & Prince (1980), 5th-order weights (Simulink's ode5).
 C2, C3, C4, C5 = 1.0 / 5, 3.0 / 10, 4.0 / 5, 8.0 / 9
@@ -95,7 +95,12 @@ PARAMETERS = [
     ("v_slip_min", "Real", 0.1, "m/s", "Slip denominator max(|V|, v_slip_min) (decision 3)"),
     ("v_stiction", "Real", 0.01, "m/s", "Band of the tanh(V/v_stiction) static-friction regularisation (decision 7)"),
     ("rigid_sync_time", "Real", 0.1, "s", "Rigid option: time constant pulling omega_w to V/r0"),
+    ("v_start", "Real", 0.0, "m/s", "Initial vehicle speed V"),
+    ("x_start", "Real", 0.0, "m", "Initial distance travelled x"),
+    ("omega_w_start", "Real", 0.0, "rad/s", "Initial angular speed of the equivalent motored wheelset"),
 ]
+#: States whose start is calculated from a parameter (initial="calculated").
+STARTED_STATES = {"v": "v_start", "x": "x_start", "omega_w": "omega_w_start"}
 CALCULATED_PARAMETERS = [
     ("m_stc", "kg", "Total static mass (Eq 4)"),
     ("Jm", "kg.m2", "Total motor inertia mr*rr^2*l/2"),
@@ -104,10 +109,11 @@ CALCULATED_PARAMETERS = [
     ("f_normal", "N", "Normal load of the adhesion force (decision 1)"),
     ("tau_creep_min", "s", "Smallest wheel-creep time constant"),
 ]
-STATES = [  # (state, unit, description); all start at 0 and are settable (initial exact)
-    ("v", "m/s", "Vehicle speed V (state; start value = initial speed)"),
-    ("x", "m", "Distance travelled (state)"),
-    ("omega_w", "rad/s", "Angular speed of the equivalent motored wheelset (state; start value = initial wheel speed)"),
+STATES = [  # (state, unit, description); v, x, omega_w start at their *_start parameter
+    # (initial calculated), the energy integrals at 0 (initial exact, settable)
+    ("v", "m/s", "Vehicle speed V (state; starts at v_start)"),
+    ("x", "m", "Distance travelled (state; starts at x_start)"),
+    ("omega_w", "rad/s", "Angular speed of the equivalent motored wheelset (state; starts at omega_w_start)"),
     ("e_motor_in", "J", "Integral of Te*omega_m"),
     ("e_resistance", "J", "Integral of (f_roll + f_aero + f_curve)*v"),
     ("e_potential", "J", "Integral of f_grad*v"),
@@ -189,7 +195,8 @@ class VehicleDynamics(Fmi2Slave):
         for name, unit, desc in CALCULATED_PARAMETERS:
             reg(name, "Real", 0.0, unit, desc, C.calculatedParameter, V.fixed, I.calculated)
         for name, unit, desc in STATES:
-            reg(name, "Real", 0.0, unit, desc, C.output, V.continuous, I.exact)
+            reg(name, "Real", 0.0, unit, desc, C.output, V.continuous,
+                I.calculated if name in STARTED_STATES else I.exact)
         for name, unit, desc in OUTPUTS:
             reg(name, "Real", 0.0, unit, desc, C.output, V.continuous, I.calculated)
         self._init_model()
@@ -217,6 +224,8 @@ class VehicleDynamics(Fmi2Slave):
 
     # ---- model -----------------------------------------------------------------------
     def _init_model(self):
+        for state, parameter in STARTED_STATES.items():
+            setattr(self, state, getattr(self, parameter))
         scale = PER_UNIT_SCALE if self.adhesion_variant == 1 else 1.0
         self._curves = [(getattr(self, f"a1_{c}"), getattr(self, f"a2_{c}") * scale,
                          getattr(self, f"a3_{c}") * scale) for c in ("dry", "wet", "low")]
@@ -247,7 +256,7 @@ class VehicleDynamics(Fmi2Slave):
 
     def _rhs(self, V, w):
         """Derivatives of the 10 states (they depend on v and omega_w only) and the
-        algebraic quantities, Eq 1 to 12 and DESIGN decisions 1 to 7."""
+        algebraic quantities, Eq 1 to 12 and docs/design.md, decisions 1 to 7."""
         Te = self.torque_1 + self.torque_2
         r0, ng = self.r0, self.ng
         omega_m = ng * w
@@ -390,7 +399,7 @@ class VehicleDynamics(Fmi2Slave):
                 typ.set("unit", unit)
         structure = root.find("ModelStructure")
         init = SubElement(structure, "InitialUnknowns")
-        calculated = [n for n, _, _ in CALCULATED_PARAMETERS] + [n for n, _, _ in OUTPUTS]
+        calculated = [n for n, _, _ in CALCULATED_PARAMETERS] + [n for n, _, _ in OUTPUTS] + list(STARTED_STATES)
         for i in sorted(index[n] for n in calculated):
             SubElement(init, "Unknown", attrib={"index": str(i)})
         return root
