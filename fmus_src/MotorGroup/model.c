@@ -130,12 +130,26 @@ static double torque_limit(const ModelData *m, int dir) {
     return 2.0 * m->Kt * phi_ss * i;
 }
 
+/* The limits of the present v_dc and omega_m (a fixed-point iteration with two pow()
+ * per pass): recomputed only when those inputs changed since the last call. */
+static void update_limits(ModelData *m) {
+    ModelInternal *s = &m->in;
+    if (m->v_dc == s->limits_v_dc && m->omega_m == s->limits_omega_m) return;
+    s->limits_v_dc = m->v_dc;
+    s->limits_omega_m = m->omega_m;
+    s->current_cap_motoring = current_cap(m, 1);
+    s->torque_max_motoring = torque_limit(m, 1);
+    s->torque_max_braking = torque_limit(m, -1);
+}
+
 void model_calculate(ModelData *m) {
     const double r = m->Rq + m->R2, l = m->Lq + m->L2;
     const int dir = m->in.field_dir < 0 ? -1 : 1; /* +1: motoring circuit and field */
     const double v_div = fmax(m->v_dc, VDC_DIVISION_MIN);
     double phi, e_b, t_dem, i_lim, i_dem, i_ref, e_ref, gain, err_w, ifm_u, ifm, i_f_ref;
     double err_f, vf_u, v_f, err_a, va_u, duty, va_avg, v_a, i_dc, di_a;
+
+    update_limits(m);
 
     /* Flux (Eq 13) and induced voltage of the two motors. */
     phi = flux(m, m->i_f, m->i_a);
@@ -145,7 +159,7 @@ void model_calculate(ModelData *m) {
      * in the direction the field allows; limited by current_cap (iref, or less in field
  * weakening, when motoring; iqm when braking);
      * zero while the current is brought down for (or blocked during) a reversal. */
-    i_lim = current_cap(m, dir);
+    i_lim = dir < 0 ? m->iqm : m->in.current_cap_motoring; /* current_cap(m, dir) */
     t_dem = dir * m->torque_ref > 0.0 ? fabs(m->torque_ref) : 0.0;
     if (t_dem <= 0.0) i_dem = 0.0;
     else if (2.0 * m->Kt * fabs(phi) * i_lim <= t_dem) i_dem = i_lim;
@@ -237,8 +251,8 @@ void model_calculate(ModelData *m) {
     m->p_mech = m->torque * m->omega_m;
     m->w_armature = 0.5 * l * m->i_a * m->i_a;
     m->w_field = 0.5 * m->Lf * m->i_f * m->i_f;
-    m->torque_max_motoring = torque_limit(m, 1);
-    m->torque_max_braking = torque_limit(m, -1);
+    m->torque_max_motoring = m->in.torque_max_motoring;
+    m->torque_max_braking = m->in.torque_max_braking;
     m->torque_max = m->in.target_dir < 0 ? m->torque_max_braking : m->torque_max_motoring;
     m->braking = dir < 0;
     m->reversal_phase = m->in.phase;
@@ -321,6 +335,8 @@ void model_init(ModelData *m) {
     m->kp_field = w_field * m->Lf;
     m->ki_field = w_field * m->Rf;
     m->ki_eb = PI_2 * m->f_weakening;
+    s->limits_v_dc = NAN; /* the parameters may have changed: limits not yet computed */
+    s->limits_omega_m = NAN;
 
     /* Field direction from the start field current, or from the request if there is
      * no field yet; a field below iv_rf is still being established (chopper blocked). */

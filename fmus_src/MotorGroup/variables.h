@@ -9,14 +9,15 @@
 
 #define MODEL_DESCRIPTION "Motor group of a light-rail vehicle (Uyulan et al. 2017, sections 1 and 2.2): two separately-excited DC motors in series with the TMI filter inductor, GTO chopper (averaged, or switched PWM at 69 to 207 Hz), armature current PI loop, field current PI loop with field weakening from the induced-voltage reference, saturating flux with armature reaction (Eq 13/16), field reversal for electric braking."
 /* The fastest dynamics of the averaged model are the armature current loop (poles at
- * -2*pi*20 Hz = -126 1/s and the anti-windup tracking at -(Rq+R2)/(Lq+L2) = -232 1/s):
- * ode5 is stable and, in smooth operation, accurate to 1e-9 of a 1e-5 s reference even
- * at 1e-3 s. What sets the step is the mode switches (field reversal, armature current
- * blocking), which Co-Simulation applies at the end of the sub-step in which their
- * indicator changed sign: 2e-4 s keeps that delay below 0.2 ms (at most about 2 % of
- * i_a, for a few ms, while the current ramps up after a switch). The switched PWM option
- * needs about 1e-5 s (see pwm). */
-#define MODEL_SOLVER_STEP 2e-4
+ * -2*pi*20 Hz = -126 1/s and the anti-windup tracking at -(Rq+R2)/(Lq+L2) = -232 1/s;
+ * the field circuit Lf/Rf = 1.19 s and its 1 Hz loop are far slower): at 1 ms
+ * |h*lambda| <= 0.23, well inside ode5's stability (about 3.3), with a local error of
+ * order (h*lambda)^6/720 = 2e-7 of a transient. The mode switches (field reversal,
+ * armature current blocking) are located inside the sub-step by the framework's event
+ * bisection, so they do not need a smaller step. The switched PWM option needs about
+ * 1e-5 s (see pwm). */
+#define MODEL_SOLVER_STEP 1e-3
+#define MODEL_SOLVER_STEP_REASON ". Default 1 ms from the eigenvalues of the averaged model: armature current loop -2*pi*f_current = -126 1/s and anti-windup -(Rq+R2)/(Lq+L2) = -232 1/s, |h*lambda| <= 0.23 (ode5 stable to about 3.3); mode switches are located inside the step. The pwm option needs about 1e-5 s"
 #define MODEL_DEFAULT_STOP_TIME 2.0
 #define MODEL_DEFAULT_STEP_SIZE 1e-3
 #define MODEL_NUMBER_OF_EVENT_INDICATORS 5
@@ -149,6 +150,14 @@ typedef struct {
     double duty_held; /* duty command sampled at the last carrier valley (pwm) */
     double t_sample;  /* time of the next carrier valley, where the duty is sampled (pwm) */
     int conducting; /* armature current flowing (else blocked at zero) */
+    /* The steady-state limits (current_cap, torque_limit in model.c) depend on v_dc,
+     * omega_m and the parameters only: computed once per change of those inputs, not
+     * in every solver stage. limits_v_dc/limits_omega_m: the inputs they belong to
+     * (NaN after model_init: none yet). */
+    double limits_v_dc, limits_omega_m;
+    double current_cap_motoring;   /* current_cap(+1); braking: iqm */
+    double torque_max_motoring;    /* torque_limit(+1) */
+    double torque_max_braking;     /* torque_limit(-1) */
 } ModelInternal;
 
 #endif

@@ -5,7 +5,18 @@
 #define POWERSUPPLY_VARIABLES_H
 
 #define MODEL_DESCRIPTION "Traction power supply of a light-rail vehicle (Uyulan et al. 2017, section 2.2): DC line with L1/R1, pre-charge of the 18.8 mF filter capacitor through 20.25 Ohm, braking chopper and resistor against overvoltage."
-#define MODEL_SOLVER_STEP 2e-5 /* well below L1/(R1+R_pre) = 49 us of the pre-charge */
+/* Internal ode5 steps from the eigenvalues of the line-capacitor circuit. Contactor
+ * closed: L1 di/dt = u - R1*i - v, C dv/dt = i - loads, eigenvalues
+ * -R1/(2*L1) +- j*sqrt(1/(L1*C) - (R1/(2*L1))^2) = -50 +- 225j 1/s (the 36 Hz filter
+ * resonance); ode5 is stable to |h*lambda| of about 3.3 along that direction, h < 14 ms,
+ * and at 1 ms (|h*lambda| = 0.23) its local error is of order (h*lambda)^6/720 = 2e-7
+ * of the ringing. The braking chopper adds at most duty'(v)*v/(r_brake*C) = 1200 1/s
+ * while it conducts (h*lambda = -1.2 at 1 ms: stable). Pre-charge: the charging
+ * resistor makes the line current's eigenvalue -(R1 + r_precharge)/L1 = -20 350 1/s,
+ * so solver_step_precharge = 2e-5 s (|h*lambda| = 0.4) while the contactor is open. */
+#define MODEL_SOLVER_STEP 1e-3
+#define MODEL_SOLVER_STEP_NOW(m) ((m)->contactor_closed ? (m)->solver_step : (m)->solver_step_precharge)
+#define MODEL_SOLVER_STEP_REASON ". Used with the contactor closed: the fastest eigenvalue is then -50 +- 225j 1/s (L1-C resonance), so 1 ms is stable (ode5 to about 14 ms) and accurate to about 2e-7 of the ringing per step; during the pre-charge solver_step_precharge applies"
 #define MODEL_DEFAULT_STOP_TIME 3.0
 #define MODEL_DEFAULT_STEP_SIZE 1e-3
 #define MODEL_NUMBER_OF_EVENT_INDICATORS 0
@@ -22,6 +33,7 @@
     X(T_REAL, r_precharge, C_PARAMETER, V_FIXED, I_EXACT, 20.25, 1e-3, INF, "Ohm", "Capacitor charging resistor CR (section 2.2: 37 A peak at 750 V)") \
     X(T_REAL, t_precharge, C_PARAMETER, V_FIXED, I_EXACT, 1.0, 0, INF, "s", "Time after start at which the main contactor closes and bypasses the charging resistor (section 2.2: about 1 s)") \
     X(T_REAL, precharge_below, C_PARAMETER, V_FIXED, I_EXACT, 0.9, 0, 1, "1", "The pre-charge sequence runs when v_dc_start is below this fraction of u_line; otherwise the capacitor starts charged") \
+    X(T_REAL, solver_step_precharge, C_PARAMETER, V_FIXED, I_EXACT, 2e-5, 1e-9, 1.0, "s", "Internal ode5 step while the contactor is open (pre-charge): the charging resistor gives the line current the eigenvalue -(R1 + r_precharge)/L1 = -20 350 1/s, so 2e-5 s keeps |h*lambda| = 0.4") \
     X(T_REAL, v_dc_start, C_PARAMETER, V_FIXED, I_EXACT, 750, -INF, INF, "V", "Initial filter-capacitor voltage v_dc: 750 = charged (uc0), 0 = empty, which runs the pre-charge") \
     X(T_REAL, i_line_start, C_PARAMETER, V_FIXED, I_EXACT, 0, -INF, INF, "A", "Initial line current i_line") \
     X(T_BOOLEAN, receptive_line, C_PARAMETER, V_FIXED, I_EXACT, 1, 0, 1, "", "True: the line accepts regenerated energy (docs/design.md, decision 12). False: a line diode blocks reverse current and the braking chopper burns the energy") \

@@ -71,8 +71,21 @@ static int reached_position(const ModelData *m, int c, double a) {
     return i;
 }
 
+/* reached(m, c, a), searched from the segment latched at the last event (`seg`, the
+ * last breakpoint reached then): between events the axis value stays in or next to
+ * that segment, so only the breakpoints in use are looked at, not the whole table.
+ * The breakpoints are non-decreasing, so the count is the same as a full scan. */
+static int reached_near(const ModelData *m, int c, double a, int seg) {
+    int n = count(m, c), i = seg + 1;
+    if (i < 0) i = 0;
+    if (i > n) i = n;
+    while (i > 0 && bx(m, c, i - 1) > a) i--;
+    while (i < n && bx(m, c, i) <= a) i++;
+    return i;
+}
+
 static double linear(const ModelData *m, int c, double a) {
-    int n = count(m, c), i = reached(m, c, a);
+    int n = count(m, c), i = reached_near(m, c, a, m->in.seg[c]);
     double x0, x1, y0, y1;
     if (i <= 0) return by(m, c, 0);
     if (i >= n) return by(m, c, n - 1);

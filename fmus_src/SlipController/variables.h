@@ -16,6 +16,7 @@
  * over a communication step), so the slip loop's stability is set by the master's
  * communication step, not by this one. */
 #define MODEL_SOLVER_STEP 1e-3
+#define MODEL_SOLVER_STEP_REASON ". Default 1 ms: the fastest pole is the measured-acceleration filter, -1/tau_meas = -20 1/s (|h*lambda| = 0.02)"
 #define MODEL_DEFAULT_STOP_TIME 10.0
 #define MODEL_DEFAULT_STEP_SIZE 1e-3
 #define MODEL_NUMBER_OF_EVENT_INDICATORS 3

@@ -37,7 +37,11 @@ void model_init(ModelData *m) {
         m->in.curve[k].a1 = a[k][0];
         m->in.curve[k].a2 = a[k][1] * scale;
         m->in.curve[k].a3 = a[k][2] * scale;
+        m->in.lambda_opt[k] = burckhardt_lambda_opt(&m->in.curve[k]); /* Eq 20 */
+        m->in.mu_opt[k] = burckhardt_mu_opt(&m->in.curve[k]);
     }
+    m->in.gradient_in = NAN; /* the parameters may have changed: forces not yet computed */
+    m->in.curve_radius_in = NAN;
 
     /* Eq 4, the text after Eq 3 and after Eq 10. */
     m->m_stc = vehicle_m_stc(m->mpass, m->mvb, m->n, m->m, m->mw, m->mx, m->mbr, m->mb1, m->mb2,
@@ -67,6 +71,26 @@ void model_init(ModelData *m) {
     m->next_event_time = INFINITY;
 }
 
+/* Gradient (Eq 8, decision 5) and curve (Eq 9, decision 6) forces of the present
+ * track inputs: recomputed only when the input changed since the last call. */
+static void update_track_forces(ModelData *m) {
+    ModelInternal *s = &m->in;
+    if (m->gradient != s->gradient_in) {
+        s->gradient_in = m->gradient;
+        s->f_grad = m->m_stc * m->g * sin(atan(m->gradient / 1000.0));
+    }
+    if (m->curve_radius != s->curve_radius_in) {
+        s->curve_radius_in = m->curve_radius;
+        s->curve_force = 0.0;
+        if (m->curve_radius > 0.0) {
+            const int large = m->curve_radius >= m->curve_radius_switch;
+            const double cr1 = large ? m->Cr1_large : m->Cr1_small;
+            const double cr2 = large ? m->Cr2_large : m->Cr2_small;
+            s->curve_force = cr1 / (m->curve_radius - cr2) * m->m_stc * m->g / 1000.0;
+        }
+    }
+}
+
 void model_calculate(ModelData *m) {
     const double V = m->v;
     const double Te = m->torque_1 + m->torque_2;
@@ -87,13 +111,9 @@ void model_calculate(ModelData *m) {
     /* Resistances, Eq 2 and Eq 6 to 9. */
     f_roll = m->k0 * s + m->k1 * V;                                   /* Eq 6, decision 7 */
     f_aero = m->k2 * V * fabs(V);                                     /* Eq 7 */
-    f_grad = m->m_stc * m->g * sin(atan(m->gradient / 1000.0));       /* Eq 8, decision 5 */
-    if (m->curve_radius > 0.0) {                                      /* Eq 9, decision 6 */
-        const int large = m->curve_radius >= m->curve_radius_switch;
-        const double cr1 = large ? m->Cr1_large : m->Cr1_small;
-        const double cr2 = large ? m->Cr2_large : m->Cr2_small;
-        f_curve = cr1 / (m->curve_radius - cr2) * m->m_stc * m->g / 1000.0 * s;
-    }
+    update_track_forces(m);
+    f_grad = m->in.f_grad;                                            /* Eq 8, decision 5 */
+    if (m->curve_radius > 0.0) f_curve = m->in.curve_force * s;       /* Eq 9, decision 6 */
     f_res = f_roll + f_aero + f_grad + f_curve;
     f_brake = m->f_brake * s;
 
@@ -133,8 +153,8 @@ void model_calculate(ModelData *m) {
     m->slip = lambda;
     m->slip_norm = slip_norm;
     m->mu = mu;
-    m->lambda_opt = burckhardt_lambda_opt(curve);                    /* Eq 20 */
-    m->mu_opt = burckhardt_mu_opt(curve);
+    m->lambda_opt = m->in.lambda_opt[curve - m->in.curve];           /* Eq 20 */
+    m->mu_opt = m->in.mu_opt[curve - m->in.curve];
     m->f_adhesion = f_a;
     m->f_resistance = f_res;
     m->f_roll = f_roll;

@@ -15,6 +15,7 @@
  * load options at any speed. The per-unit adhesion (tau = 87 us * Vd) needs Vd >= 1 m/s
  * at this step (raise v_slip_min) or a smaller solver_step. */
 #define MODEL_SOLVER_STEP 2.5e-4
+#define MODEL_SOLVER_STEP_REASON ". Default 0.25 ms from the stiffest eigenvalue, the wheel creep -1/tau_creep: tau = 0.87 ms at standstill with the literal dry curve (0.15 ms with the literal Eq 11 load); ode5 is stable for h < 3.3*tau. The per-unit adhesion (tau = 87 us at v_slip_min = 1 m/s) is at that limit"
 #define MODEL_DEFAULT_STOP_TIME 10.0
 #define MODEL_DEFAULT_STEP_SIZE 1e-3
 #define MODEL_NUMBER_OF_EVENT_INDICATORS 0
@@ -159,6 +160,11 @@ typedef struct {
     /* Burckhardt parameters (Eq 12) of dry, wet, low, with the per-unit scaling of
      * adhesion_variant applied; filled by model_init from the parameters. */
     Burckhardt curve[3];
+    double lambda_opt[3], mu_opt[3]; /* Eq 20 of each curve (constants of the parameters) */
+    /* Forces that depend on an input and the parameters only, computed once per change
+     * of that input, not in every solver stage (NaN after model_init: none yet). */
+    double gradient_in, f_grad;          /* Eq 8 at gradient_in */
+    double curve_radius_in, curve_force; /* Eq 9 at curve_radius_in, before the stiction band */
 } ModelInternal;
 
 #endif

@@ -210,6 +210,19 @@ static void store_indicators_at(ModelData *d, const double *z_before) {
 
 static void store_indicators(ModelData *d) { store_indicators_at(d, NULL); }
 
+/* After a step only outputs and locals can have become non-finite (inputs and
+ * parameters are checked when set, calculated parameters when initialization ends).
+ * The conditions are constants, so the compiler keeps only the tests of those. */
+static int stepped_values_finite(const ModelData *d) {
+    int ok = 1;
+#define X(type, name, causality, ...) \
+    if (type == T_REAL && (causality == C_OUTPUT || causality == C_LOCAL)) ok &= isfinite((double)d->name) != 0;
+    ALL_VARIABLES(X)
+#undef X
+    return ok;
+}
+
+/* Every real variable finite; logs the first that is not. */
 static int values_finite(Instance *inst) {
     for (int i = 0; i < NUMBER_OF_VARIABLES; i++) {
         const VarInfo *v = &MODEL_VARS[i];
@@ -261,25 +274,48 @@ Status core_exit_initialization(Instance *inst) {
 #define MAX_EVENTS_PER_SUBSTEP 16
 
 /* Did an event indicator change sign since the last accepted point (d->z_prev)?
- * (Zero counts as the negative side, except right after the event that left it there.) */
-static int indicators_crossed(const ModelData *d) {
+ * (Zero counts as the negative side, except right after the event that left it there.)
+ * The indicators at d are left in z (NZ values). */
+static int indicators_crossed(const ModelData *d, double z[]) {
 #if NZ > 0
-    double z[NZ];
+    int crossed = 0;
     model_event_indicators(d, z);
     for (int i = 0; i < NZ; i++)
-        if (!d->z_event_zero[i] && (z[i] > 0) != (d->z_prev[i] > 0)) return 1;
+        if (!d->z_event_zero[i] && (z[i] > 0) != (d->z_prev[i] > 0)) crossed = 1;
+    return crossed;
 #else
     (void)d;
-#endif
+    (void)z;
     return 0;
+#endif
 }
 
-/* From the state saved in `from`, integrate to time t (one Dormand-Prince step). */
-static void integrate_from(ModelData *d, const ModelData *from, double t) {
-    memcpy(d, from, sizeof *d);
-    if (t > from->time) solver_dopri5_step(d, t - from->time);
+/* The point reached without an event: its indicators z (from indicators_crossed)
+ * become the reference of the next sign check. */
+static void accept_indicators(ModelData *d, const double z[]) {
+    for (int i = 0; i < NZ; i++) {
+        d->z_prev[i] = z[i];
+        d->z_event_zero[i] = 0;
+    }
+    (void)d;
+    (void)z;
+}
+
+/* Integrate d in place to time t (one Dormand-Prince step) and compute its outputs
+ * and derivatives there (the 7th stage, the next step's first). Every accepted point
+ * has its derivatives computed (this function and apply_event end with
+ * model_calculate, core_do_step brings them up to date first), so the step takes its
+ * first stage from them. */
+static void integrate_to(ModelData *d, double t) {
+    if (t > d->time) solver_dopri5_step(d, t - d->time, true);
     d->time = t;
     model_calculate(d);
+}
+
+/* From the state saved in `from`, integrate to time t. */
+static void integrate_from(ModelData *d, const ModelData *from, double t) {
+    memcpy(d, from, sizeof *d);
+    integrate_to(d, t);
 }
 
 /* The discrete changes an ME importer makes at an event (fmi2NewDiscreteStates). */
@@ -304,19 +340,21 @@ static void apply_event(Instance *inst) {
 static void substep(Instance *inst, double t1) {
     ModelData *d = &inst->s.d;
     ModelData *start = &inst->substep_start;
+    double z[NZ > 0 ? NZ : 1];
     for (int events = 0; events < MAX_EVENTS_PER_SUBSTEP; events++) {
         const double t0 = d->time;
         const double te = d->next_event_time;
         const int time_event_inside = te > t0 + 1e-12 && te < t1 - 1e-12;
         const double ts = time_event_inside ? te : t1;
-        memcpy(start, d, sizeof *d);
-        integrate_from(d, start, ts);
-        if (indicators_crossed(d)) {
+        /* the sub-step's start is kept only for the bisection of a state event */
+        if (NZ > 0) memcpy(start, d, sizeof *d);
+        integrate_to(d, ts);
+        if (indicators_crossed(d, z)) {
             double lo = t0, hi = ts;
             while (hi - lo > EVENT_TIME_TOLERANCE * fmax(1.0, fabs(t0))) {
                 const double mid = 0.5 * (lo + hi);
                 integrate_from(d, start, mid);
-                if (indicators_crossed(d)) hi = mid;
+                if (indicators_crossed(d, z)) hi = mid;
                 else lo = mid;
             }
             integrate_from(d, start, hi);
@@ -324,15 +362,14 @@ static void substep(Instance *inst, double t1) {
         } else if (time_event_inside || d->time >= d->next_event_time - 1e-12) {
             apply_event(inst);
         } else {
-            store_indicators(d);
+            accept_indicators(d, z);
         }
         if (d->time >= t1) return;
     }
     /* A chattering indicator: finish the sub-step, events at its end. */
-    memcpy(start, d, sizeof *d);
-    integrate_from(d, start, t1);
-    if (indicators_crossed(d) || d->time >= d->next_event_time - 1e-12) apply_event(inst);
-    else store_indicators(d);
+    integrate_to(d, t1);
+    if (indicators_crossed(d, z) || d->time >= d->next_event_time - 1e-12) apply_event(inst);
+    else accept_indicators(d, z);
 }
 
 Status core_do_step(Instance *inst, double t, double h) {
@@ -353,14 +390,17 @@ Status core_do_step(Instance *inst, double t, double h) {
     }
     core_update(inst);
     memcpy(&inst->backup, d, sizeof *d);
-    d->time = t;
-    /* Equal sub-steps no longer than solver_step, landing exactly on t + h. */
-    n = (long)ceil(h / d->solver_step - 1e-9);
+    if (d->time != t) { /* within the tolerance above: continue from exactly t */
+        d->time = t;
+        model_calculate(d);
+    }
+    /* Equal sub-steps no longer than the model's solver step now, landing exactly on t + h. */
+    n = (long)ceil(h / MODEL_SOLVER_STEP_NOW(d) - 1e-9);
     if (n < 1) n = 1;
     dt = h / (double)n;
     t_end = t + h;
     for (long k = 1; k <= n; k++) substep(inst, (k == n) ? t_end : t + (double)k * dt);
-    if (!values_finite(inst)) {
+    if (!stepped_values_finite(d) && !values_finite(inst)) {
         memcpy(d, &inst->backup, sizeof *d);
         return ST_ERROR;
     }

@@ -64,11 +64,23 @@ typedef enum { I_NONE, I_EXACT, I_APPROX, I_CALCULATED } Initial;
 #endif
 #define NZ MODEL_NUMBER_OF_EVENT_INDICATORS
 
+/* The sub-step the Co-Simulation solver takes now. A model whose stiffness changes
+ * with a discrete mode defines its own (PowerSupply: a small step only while the
+ * pre-charge resistor is in circuit). */
+#ifndef MODEL_SOLVER_STEP_NOW
+#define MODEL_SOLVER_STEP_NOW(m) ((m)->solver_step)
+#endif
+/* Why the default MODEL_SOLVER_STEP is what it is (the model's eigenvalues), appended
+ * to the description of solver_step. */
+#ifndef MODEL_SOLVER_STEP_REASON
+#define MODEL_SOLVER_STEP_REASON ""
+#endif
+
 /* Variables every model has, ahead of its own: the internal solver step of the
  * Co-Simulation interface (fixed-step Dormand-Prince, ode5). */
 #define FRAMEWORK_VARIABLES(X) \
     X(T_REAL, solver_step, C_PARAMETER, V_FIXED, I_EXACT, MODEL_SOLVER_STEP, 1e-9, 1.0, "s", \
-      "Fixed internal step of the Co-Simulation Dormand-Prince (ode5) solver; each communication step is split into equal sub-steps no longer than this")
+      "Fixed internal step of the Co-Simulation Dormand-Prince (ode5) solver; each communication step is split into equal sub-steps no longer than this" MODEL_SOLVER_STEP_REASON)
 
 #define ALL_VARIABLES(X) FRAMEWORK_VARIABLES(X) MODEL_VARIABLES(X)
 
@@ -132,7 +144,9 @@ void model_init(ModelData *m);
 
 /* All algebraic outputs and state derivatives at m->time from states, inputs and
  * parameters. Called many times per step (solver stages): no side effects beyond the
- * output/derivative fields. */
+ * output/derivative fields, except caches in ModelInternal of quantities that depend
+ * on inputs and parameters only (recomputed when those inputs changed; model_init
+ * invalidates them, as parameters change only during initialization). */
 void model_calculate(ModelData *m);
 
 /* NZ event indicators; a sign change triggers model_event_update. */
@@ -152,7 +166,10 @@ const char *model_validate(const ModelData *m, ValueReference vr, double value, 
 
 /* ---- provided by the framework (solver.c) --------------------------------------- */
 
-/* One fixed Dormand-Prince 5(4) step of length h, 5th-order solution (ode5). */
-void solver_dopri5_step(ModelData *m, double h);
+/* One fixed Dormand-Prince 5(4) step of length h, 5th-order solution (ode5).
+ * derivatives_current: m's derivative fields already hold f at m->time and the
+ * present states and inputs (model_calculate ran since the last change), so the first
+ * stage is taken from them instead of being evaluated again (first same as last). */
+void solver_dopri5_step(ModelData *m, double h, bool derivatives_current);
 
 #endif

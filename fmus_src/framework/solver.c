@@ -24,7 +24,7 @@ static void set_states(ModelData *m, const double x[]) {
     for (int i = 0; i < NX; i++) REAL_AT(m, STATE_OFFSET[i]) = x[i];
 }
 
-void solver_dopri5_step(ModelData *m, double h) {
+void solver_dopri5_step(ModelData *m, double h, bool derivatives_current) {
     enum { N = NX > 0 ? NX : 1 };
     double x0[N], xs[N], k1[N], k2[N], k3[N], k4[N], k5[N], k6[N];
     const double t0 = m->time;
@@ -32,7 +32,12 @@ void solver_dopri5_step(ModelData *m, double h) {
 
     for (i = 0; i < NX; i++) x0[i] = REAL_AT(m, STATE_OFFSET[i]);
 
-    load_derivatives(m, k1);
+    /* First same as last: the derivatives the caller computed at the end of the
+     * previous step (Dormand-Prince's 7th stage, f(t0, x0)) are the first stage. */
+    if (derivatives_current)
+        for (i = 0; i < NX; i++) k1[i] = REAL_AT(m, DERIVATIVE_OFFSET[i]);
+    else
+        load_derivatives(m, k1);
     for (i = 0; i < NX; i++) xs[i] = x0[i] + h * A21 * k1[i];
     m->time = t0 + C2 * h; set_states(m, xs); load_derivatives(m, k2);
     for (i = 0; i < NX; i++) xs[i] = x0[i] + h * (A31 * k1[i] + A32 * k2[i]);
