@@ -174,7 +174,7 @@ def test_halving_the_step_changes_little(short_gs):
 
 
 def test_set_override_reaches_the_fmu(tmp_path):
-    r = orchestrator.run("paper1", stop_time_s=1.0, overrides=["motor_1.Rq=0.1128", "supply.v_dc=700"])
+    r = orchestrator.run("paper1", stop_time_s=1.0, overrides=["motor_1.Rq=0.1128", "supply.v_dc_start=700"])
     assert r.complete
     assert r.data["supply.v_dc"].iloc[0] == pytest.approx(700.0)
 

@@ -1,11 +1,22 @@
 /* PowerSupply: DC line (L1, R1), pre-charge resistor and contactor, filter capacitor
  * C, braking chopper with resistor (overvoltage protection). Paper section 2.2,
- * Figure 2, Eq 17; DESIGN.md section 3 and decisions 12. */
+ * Figure 2, Eq 17; docs/design.md#interface-contract and decision 12. */
 #ifndef POWERSUPPLY_VARIABLES_H
 #define POWERSUPPLY_VARIABLES_H
 
 #define MODEL_DESCRIPTION "Traction power supply of a light-rail vehicle (Uyulan et al. 2017, section 2.2): DC line with L1/R1, pre-charge of the 18.8 mF filter capacitor through 20.25 Ohm, braking chopper and resistor against overvoltage."
-#define MODEL_SOLVER_STEP 2e-5 /* well below L1/(R1+R_pre) = 49 us of the pre-charge */
+/* Internal ode5 steps from the eigenvalues of the line-capacitor circuit. Contactor
+ * closed: L1 di/dt = u - R1*i - v, C dv/dt = i - loads, eigenvalues
+ * -R1/(2*L1) +- j*sqrt(1/(L1*C) - (R1/(2*L1))^2) = -50 +- 225j 1/s (the 36 Hz filter
+ * resonance); ode5 is stable to |h*lambda| of about 3.3 along that direction, h < 14 ms,
+ * and at 1 ms (|h*lambda| = 0.23) its local error is of order (h*lambda)^6/720 = 2e-7
+ * of the ringing. The braking chopper adds at most duty'(v)*v/(r_brake*C) = 1200 1/s
+ * while it conducts (h*lambda = -1.2 at 1 ms: stable). Pre-charge: the charging
+ * resistor makes the line current's eigenvalue -(R1 + r_precharge)/L1 = -20 350 1/s,
+ * so solver_step_precharge = 2e-5 s (|h*lambda| = 0.4) while the contactor is open. */
+#define MODEL_SOLVER_STEP 1e-3
+#define MODEL_SOLVER_STEP_NOW(m) ((m)->contactor_closed ? (m)->solver_step : (m)->solver_step_precharge)
+#define MODEL_SOLVER_STEP_REASON ". Used with the contactor closed: the fastest eigenvalue is then -50 +- 225j 1/s (L1-C resonance), so 1 ms is stable (ode5 to about 14 ms) and accurate to about 2e-7 of the ringing per step; during the pre-charge solver_step_precharge applies"
 #define MODEL_DEFAULT_STOP_TIME 3.0
 #define MODEL_DEFAULT_STEP_SIZE 1e-3
 #define MODEL_NUMBER_OF_EVENT_INDICATORS 0
@@ -21,13 +32,16 @@
     X(T_REAL, R1, C_PARAMETER, V_FIXED, I_EXACT, 0.1, 1e-6, INF, "Ohm", "Line/input filter resistance (Table 1)") \
     X(T_REAL, r_precharge, C_PARAMETER, V_FIXED, I_EXACT, 20.25, 1e-3, INF, "Ohm", "Capacitor charging resistor CR (section 2.2: 37 A peak at 750 V)") \
     X(T_REAL, t_precharge, C_PARAMETER, V_FIXED, I_EXACT, 1.0, 0, INF, "s", "Time after start at which the main contactor closes and bypasses the charging resistor (section 2.2: about 1 s)") \
-    X(T_REAL, precharge_below, C_PARAMETER, V_FIXED, I_EXACT, 0.9, 0, 1, "1", "The pre-charge sequence runs when the start value of v_dc is below this fraction of u_line; otherwise the capacitor starts charged") \
-    X(T_BOOLEAN, receptive_line, C_PARAMETER, V_FIXED, I_EXACT, 1, 0, 1, "", "True: the line accepts regenerated energy (DESIGN decision 12). False: a line diode blocks reverse current and the braking chopper burns the energy") \
+    X(T_REAL, precharge_below, C_PARAMETER, V_FIXED, I_EXACT, 0.9, 0, 1, "1", "The pre-charge sequence runs when v_dc_start is below this fraction of u_line; otherwise the capacitor starts charged") \
+    X(T_REAL, solver_step_precharge, C_PARAMETER, V_FIXED, I_EXACT, 2e-5, 1e-9, 1.0, "s", "Internal ode5 step while the contactor is open (pre-charge): the charging resistor gives the line current the eigenvalue -(R1 + r_precharge)/L1 = -20 350 1/s, so 2e-5 s keeps |h*lambda| = 0.4") \
+    X(T_REAL, v_dc_start, C_PARAMETER, V_FIXED, I_EXACT, 750, -INF, INF, "V", "Initial filter-capacitor voltage v_dc: 750 = charged (uc0), 0 = empty, which runs the pre-charge") \
+    X(T_REAL, i_line_start, C_PARAMETER, V_FIXED, I_EXACT, 0, -INF, INF, "A", "Initial line current i_line") \
+    X(T_BOOLEAN, receptive_line, C_PARAMETER, V_FIXED, I_EXACT, 1, 0, 1, "", "True: the line accepts regenerated energy (docs/design.md, decision 12). False: a line diode blocks reverse current and the braking chopper burns the energy") \
     X(T_REAL, r_brake, C_PARAMETER, V_FIXED, I_EXACT, 2.0, 1e-3, INF, "Ohm", "Braking (overvoltage) resistor BR/PR (not in Table 1: 450 A at 900 V)") \
     X(T_REAL, v_chopper_on, C_PARAMETER, V_FIXED, I_EXACT, 880, 0, INF, "V", "Capacitor voltage at which the braking chopper starts to conduct") \
     X(T_REAL, v_chopper_full, C_PARAMETER, V_FIXED, I_EXACT, 900, 0, INF, "V", "Capacitor voltage at which the braking chopper conducts fully (the cap on v_dc)") \
-    X(T_REAL, v_dc, C_OUTPUT, V_CONTINUOUS, I_EXACT, 750, -INF, INF, "V", "Filter-capacitor (DC-link) voltage; start value 750 = charged (uc0), 0 = empty, runs the pre-charge") \
-    X(T_REAL, i_line, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "A", "Line current into the vehicle (negative when regenerating into the line)") \
+    X(T_REAL, v_dc, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "V", "Filter-capacitor (DC-link) voltage (state; starts at v_dc_start)") \
+    X(T_REAL, i_line, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", "Line current into the vehicle, negative when regenerating into the line (state; starts at i_line_start)") \
     X(T_REAL, e_line, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Net energy taken from the line, integral of u_line*i_line") \
     X(T_REAL, e_regen, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy returned to the line, integral of u_line*max(0, -i_line)") \
     X(T_REAL, e_brake_resistor, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy dissipated in the braking resistor") \
@@ -56,6 +70,11 @@
     S(e_regen, der_e_regen) \
     S(e_brake_resistor, der_e_brake_resistor) \
     S(e_loss_line, der_e_loss_line)
+
+/* Initial conditions from parameters (model.h); the energy integrals start at 0. */
+#define MODEL_STATE_STARTS(P) \
+    P(v_dc, m->v_dc_start) \
+    P(i_line, m->i_line_start)
 
 typedef struct {
     double t_close; /* time at which the main contactor closes */
