@@ -189,8 +189,10 @@ def _collect_settings(comp: Component, file: Path) -> None:
             raise ScenarioError(file, jp, f"{spec.fmu_path.name} ({spec.name}) has no variable {name!r}")
         can = _settable_as(var)
         if can is None:
+            # a state output calculated from a start parameter (docs/design.md, decision 16)
+            hint = f"; set the parameter {name}_start instead" if f"{name}_start" in comp.variables else ""
             raise ScenarioError(file, jp, f"{var.ref} cannot be set (causality {var.causality}, "
-                                          f"variability {var.variability}, initial {var.initial})")
+                                          f"variability {var.variability}, initial {var.initial}){hint}")
         if asked is not None and asked != can:
             where = "parameters" if can == "parameter" else "start_values"
             raise ScenarioError(file, jp, f"{var.ref} is not a {asked} (causality {var.causality}); put it under {where}")
