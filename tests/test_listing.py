@@ -80,7 +80,7 @@ def test_parameter_values_read_with_their_units(capsys, monkeypatch):
     assert "L1 = 0.001 H " in text
     assert "R1 = 0.1 Ohm " in text
     # the pre-charge sub-step, 2e-5 s (a double that prints as 2.0000000000000002e-05 in repr)
-    assert "solver_step_precharge = 2e-05 s " in text
+    assert "solver_step_precharge = 2e-05 s" in text
     assert "0.018800000000000001" not in text and "2.0000000000000002e-05" not in text
 
 
