@@ -53,14 +53,14 @@ def test_the_manifest_names_the_fmu_files_and_what_was_changed(paper2_run):
         assert comp["fmi_version"] == "2.0"
         assert comp["guid"] == md.guid
         assert comp["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
-    # what paper2.json sets (start values v, omega_w; control_mode) and the --set gain,
-    # each with the FMU's own default beside it
+    # what paper2.json sets (the start parameters v_start, omega_w_start; control_mode) and
+    # the --set gain, each with the FMU's own default beside it
     vehicle_defaults, controller_defaults = fmu_starts("VehicleDynamics"), fmu_starts("SlipController")
     changed = {c["name"]: c for c in components["vehicle"]["changed"]}
-    assert set(changed) == {"v", "omega_w"}
-    assert changed["v"]["value"] == 10.5 and changed["v"]["default"] == float(vehicle_defaults["v"])
-    assert changed["v"]["kind"] == "start value" and changed["v"]["unit"] == "m/s"
-    assert changed["omega_w"]["value"] == 50.0
+    assert set(changed) == {"v_start", "omega_w_start"}
+    assert changed["v_start"]["value"] == 10.5 and changed["v_start"]["default"] == float(vehicle_defaults["v_start"])
+    assert changed["v_start"]["kind"] == "parameter" and changed["v_start"]["unit"] == "m/s"
+    assert changed["omega_w_start"]["value"] == 50.0
     changed = {c["name"]: c for c in components["controller"]["changed"]}
     assert set(changed) == {"control_mode", "gamma1"}
     assert changed["gamma1"]["value"] == 300.0
@@ -153,7 +153,7 @@ def test_the_report_lists_components_and_changed_parameters(paper2_run):
     assert float(fmu_default.split()[0]) == pytest.approx(default, rel=1e-12)
     assert description == " ".join(next(v.description for v in read_model_description(
         str(fmu_path("SlipController")), validate=False).modelVariables if v.name == "gamma1").split())
-    assert float(page.rows["vehicle"]["v"][2].split()[0]) == 10.5
+    assert float(page.rows["vehicle"]["v_start"][2].split()[0]) == 10.5
     for name in ("fmpy", "numpy", "python", fmpy.__version__, numpy.__version__):
         assert name in page.text
 
@@ -162,7 +162,7 @@ def incomplete_run(tmp_path):
     """A vehicle run into a 20 m curve radius at t = 1 s: the FMU refuses it."""
     doc = {"name": "coasting into a tight curve", "description": "stops at 1 s",
            "start_time_s": 0.0, "stop_time_s": 2.0,
-           "components": {"vehicle": {"fmu": "VehicleDynamics", "start_values": {"v": 5.0, "omega_w": 14.7}}},
+           "components": {"vehicle": {"fmu": "VehicleDynamics", "parameters": {"v_start": 5.0, "omega_w_start": 14.7}}},
            "signals": {"curve": {"type": "time_table", "interpolation": "step", "time_s": [0, 1.0],
                                  "values": [0, 20], "to": ["vehicle.curve_radius"]}},
            "algorithm": {"step_s": 0.001}, "recording": {"decimation": 10}}

@@ -141,7 +141,7 @@ def test_every_figure_rendered_at_its_size_and_not_blank(browser, paper2_report)
 
 def test_an_incomplete_run_shows_its_error_first(browser, tmp_path):
     doc = {"start_time_s": 0.0, "stop_time_s": 2.0,
-           "components": {"vehicle": {"fmu": "VehicleDynamics", "start_values": {"v": 5.0, "omega_w": 14.7}}},
+           "components": {"vehicle": {"fmu": "VehicleDynamics", "parameters": {"v_start": 5.0, "omega_w_start": 14.7}}},
            "signals": {"curve": {"type": "time_table", "interpolation": "step", "time_s": [0, 1.0],
                                  "values": [0, 20], "to": ["vehicle.curve_radius"]}},
            "algorithm": {"step_s": 0.001}, "recording": {"decimation": 10}}

@@ -76,7 +76,7 @@ def test_random_samples_are_numpy_pcg64_draws_in_the_written_order():
 
 def test_the_runs_are_the_product_of_the_blocks():
     spec = load_study({**SMALL, "vary": {"grid": {"rail_conditions": ["dry", "wet", "low"]},
-                                         "paired": {"vehicle.v": [10.5, 11.0], "vehicle.omega_w": [50.0, 52.0]},
+                                         "paired": {"vehicle.v_start": [10.5, 11.0], "vehicle.omega_w_start": [50.0, 52.0]},
                                          "random": SMALL["vary"]["random"]}})
     points = design_points(spec)
     assert len(points) == 3 * 2 * 2
@@ -85,9 +85,9 @@ def test_the_runs_are_the_product_of_the_blocks():
     assert points[0]["controller.gamma2"] == points[4]["controller.gamma2"]
     # several paired groups: each is one axis, crossed with the others
     two = load_study({**SMALL, "vary": {"paired": [
-        {"vehicle.v": [10.5, 11.0, 11.5], "vehicle.omega_w": [50.0, 52.0, 54.0]},
+        {"vehicle.v_start": [10.5, 11.0, 11.5], "vehicle.omega_w_start": [50.0, 52.0, 54.0]},
         {"controller.gamma1": [300, 400], "controller.gamma2": [60, 80]}]}})
-    assert [(p["vehicle.v"], p["vehicle.omega_w"], p["controller.gamma1"], p["controller.gamma2"])
+    assert [(p["vehicle.v_start"], p["vehicle.omega_w_start"], p["controller.gamma1"], p["controller.gamma2"])
             for p in design_points(two)] == [(v, w, g1, g2) for v, w in ((10.5, 50.0), (11.0, 52.0), (11.5, 54.0))
                                              for g1, g2 in ((300, 60), (400, 80))]
 
