@@ -16,6 +16,10 @@ set(FMU_OUTPUT_DIR "${CMAKE_CURRENT_BINARY_DIR}/fmus")
 set(FMU_INSTALL_DIR "orchestrator/fmus" CACHE STRING "Install destination of the .fmu files")
 # FMI versions to build; FMI 2.0 archives go to fmus/, FMI 3.0 archives to fmus/fmi3/.
 set(FMI_VERSIONS "2;3" CACHE STRING "FMI versions to build (2, 3 or both)")
+# A sanitizer build for the tests of FMU misuse (.ci/sanitize), e.g.
+# -DFMU_SANITIZE=address,undefined,float-cast-overflow,float-divide-by-zero: the FMU
+# libraries are compiled and linked with -fsanitize=<list> and stop at the first report.
+set(FMU_SANITIZE "" CACHE STRING "Sanitizers for the FMU libraries (-fsanitize=<list>); empty: none")
 option(FMU_WINDOWS_BINARIES "Add a win64 DLL to every FMU, cross-compiled with mingw-w64 (x86_64-w64-mingw32-gcc) when it is installed" ON)
 # The win64 cross build configures this project once more, in this mode.
 option(FMU_BINARIES_ONLY "Build the FMU libraries only: no modelDescription.xml, archives or install" OFF)
@@ -47,6 +51,9 @@ endif()
 set(CMAKE_C_STANDARD 99)
 set(CMAKE_C_EXTENSIONS ON)   # gnu99
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT WIN32)
+  find_package(Threads REQUIRED)
+endif()
 set(FMU_WARNINGS -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wno-unused-parameter)
 
 # Binaries folder names and library suffix of the target (not of the build machine).
@@ -127,7 +134,12 @@ function(add_fmu_library M V)
   target_include_directories(${T} SYSTEM PRIVATE "${FMI_HEADERS_DIR}")
   target_compile_options(${T} PRIVATE ${FMU_WARNINGS})
   if(NOT WIN32)
-    target_link_libraries(${T} PRIVATE m)   # Windows: the C runtime has the math functions
+    # Windows: the C runtime has the math functions, and the live-instance list's lock
+    target_link_libraries(${T} PRIVATE m Threads::Threads)
+  endif()
+  if(FMU_SANITIZE)
+    target_compile_options(${T} PRIVATE -fsanitize=${FMU_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+    target_link_options(${T} PRIVATE -fsanitize=${FMU_SANITIZE})
   endif()
   # The FMI functions are exported (FMI2_Export / FMI3_Export), nothing else.
   set_target_properties(${T} PROPERTIES PREFIX "" OUTPUT_NAME "${M}" SUFFIX "${FMU_LIBRARY_SUFFIX}"

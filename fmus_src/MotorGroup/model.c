@@ -403,3 +403,25 @@ const char *model_validate(const ModelData *m, ValueReference vr, double value, 
     }
     return NULL;
 }
+
+const char *model_check_state(const ModelData *m, const ModelData *initialized, char *msg, size_t n) {
+    const ModelInternal *s = &m->in;
+    (void)initialized;
+    if ((s->field_dir != 1 && s->field_dir != -1) || (s->target_dir != 1 && s->target_dir != -1)) {
+        snprintf(msg, n, "field direction %d / requested direction %d (each +1 or -1)", s->field_dir, s->target_dir);
+        return msg;
+    }
+    if (s->phase != REVERSAL_RUNNING && s->phase != REVERSAL_ZEROING && s->phase != REVERSAL_FIELD) {
+        snprintf(msg, n, "field reversal phase %d (0, 1 or 2)", s->phase);
+        return msg;
+    }
+    if ((s->gate != 0 && s->gate != 1) || (s->conducting != 0 && s->conducting != 1)) {
+        snprintf(msg, n, "GTO gate %d / armature conducting %d (each 0 or 1)", s->gate, s->conducting);
+        return msg;
+    }
+    if (!isfinite(s->duty_held) || !isfinite(s->t_sample)) {
+        snprintf(msg, n, "PWM duty %g / next sampling time %g (finite)", s->duty_held, s->t_sample);
+        return msg;
+    }
+    return NULL;
+}

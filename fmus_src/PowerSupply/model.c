@@ -71,3 +71,12 @@ const char *model_validate(const ModelData *m, ValueReference vr, double value, 
     }
     return NULL;
 }
+
+const char *model_check_state(const ModelData *m, const ModelData *initialized, char *msg, size_t n) {
+    (void)initialized;
+    if (isnan(m->in.t_close)) { /* -inf: closed from the start */
+        snprintf(msg, n, "the contactor closing time is NaN");
+        return msg;
+    }
+    return NULL;
+}

@@ -154,3 +154,16 @@ const char *model_validate(const ModelData *m, ValueReference vr, double value, 
     }
     return NULL;
 }
+
+const char *model_check_state(const ModelData *m, const ModelData *initialized, char *msg, size_t n) {
+    (void)initialized;
+    /* the latched segment indexes the channel's breakpoints: -1 (before the first) to n - 1 */
+    for (int c = 0; c < NCH; c++) {
+        if (m->in.seg[c] < -1 || m->in.seg[c] >= count(m, c)) {
+            snprintf(msg, n, "channel %d: latched breakpoint index %d is outside -1 to %d (ch%d_n = %d)", c + 1,
+                     m->in.seg[c], count(m, c) - 1, c + 1, count(m, c));
+            return msg;
+        }
+    }
+    return NULL;
+}

@@ -232,3 +232,12 @@ const char *model_validate(const ModelData *m, ValueReference vr, double value, 
     }
     return NULL;
 }
+
+const char *model_check_state(const ModelData *m, const ModelData *initialized, char *msg, size_t n) {
+    (void)initialized;
+    if (!isfinite(m->in.v_ref0) || !isfinite(m->in.v_wheel0)) {
+        snprintf(msg, n, "filter offsets v_ref0 = %g, v_wheel0 = %g m/s (finite)", m->in.v_ref0, m->in.v_wheel0);
+        return msg;
+    }
+    return NULL;
+}

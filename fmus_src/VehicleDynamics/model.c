@@ -191,3 +191,16 @@ const char *model_validate(const ModelData *m, ValueReference vr, double value, 
     }
     return NULL;
 }
+
+const char *model_check_state(const ModelData *m, const ModelData *initialized, char *msg, size_t n) {
+    /* the adhesion curves follow from the a* parameters (model_init) */
+    for (int k = 0; k < 3; k++) {
+        const Burckhardt *c = &m->in.curve[k], *expected = &initialized->in.curve[k];
+        if (c->a1 != expected->a1 || c->a2 != expected->a2 || c->a3 != expected->a3) {
+            snprintf(msg, n, "adhesion curve %d (%g, %g, %g) does not follow from the parameters (%g, %g, %g)", k,
+                     c->a1, c->a2, c->a3, expected->a1, expected->a2, expected->a3);
+            return msg;
+        }
+    }
+    return NULL;
+}

@@ -1,7 +1,80 @@
 /* What the FMI 2.0 and FMI 3.0 API layers share (api_common.h). */
+#include <stdlib.h>
 #include <string.h>
 
+#if defined(_WIN32)
+#include <windows.h>
+#else
+#include <pthread.h>
+#endif
+
 #include "api_common.h"
+
+/* ---- live instances ---------------------------------------------------------------- */
+
+/* The instances this library created and has not freed. Instances of one FMU may be
+ * created, used and freed from different threads, so the list has a lock; lookups
+ * compare addresses only (a freed handle is never read). The list's own address is
+ * the owner tag of its instances: unique to this loaded library. */
+static struct {
+    Instance **items;
+    size_t count, capacity;
+} live_instances;
+
+#if defined(_WIN32)
+static SRWLOCK live_instances_lock = SRWLOCK_INIT;
+static void lock_live_instances(void) { AcquireSRWLockExclusive(&live_instances_lock); }
+static void unlock_live_instances(void) { ReleaseSRWLockExclusive(&live_instances_lock); }
+#else
+static pthread_mutex_t live_instances_lock = PTHREAD_MUTEX_INITIALIZER;
+static void lock_live_instances(void) { pthread_mutex_lock(&live_instances_lock); }
+static void unlock_live_instances(void) { pthread_mutex_unlock(&live_instances_lock); }
+#endif
+
+int api_register_instance(Instance *inst, const char *fn) {
+    int ok = 1;
+    lock_live_instances();
+    if (live_instances.count == live_instances.capacity) {
+        const size_t capacity = live_instances.capacity ? 2 * live_instances.capacity : 16;
+        Instance **items = (Instance **)realloc(live_instances.items, capacity * sizeof *items);
+        if (items) {
+            live_instances.items = items;
+            live_instances.capacity = capacity;
+        } else {
+            ok = 0;
+        }
+    }
+    if (ok) {
+        live_instances.items[live_instances.count++] = inst;
+        inst->owner = &live_instances;
+    }
+    unlock_live_instances();
+    if (!ok) LOG_ERROR(inst, "%s: out of memory for the list of live instances", fn);
+    return ok;
+}
+
+int api_unregister_instance(const void *handle) {
+    int found = 0;
+    if (!handle) return 0;
+    lock_live_instances();
+    for (size_t i = 0; i < live_instances.count; i++) {
+        if ((const void *)live_instances.items[i] == handle) {
+            live_instances.items[i]->owner = NULL;
+            live_instances.items[i] = live_instances.items[--live_instances.count];
+            found = 1;
+            break;
+        }
+    }
+    if (live_instances.count == 0) { /* the last one gone: nothing left behind */
+        free(live_instances.items);
+        live_instances.items = NULL;
+        live_instances.capacity = 0;
+    }
+    unlock_live_instances();
+    return found;
+}
+
+int api_is_live_instance(const Instance *inst) { return inst && inst->owner == &live_instances; }
 
 /* ---- instantiation and life cycle ------------------------------------------------ */
 
@@ -57,6 +130,43 @@ Status api_enter_event_mode(Instance *inst, const char *fn) {
 Status api_enter_continuous_time_mode(Instance *inst) {
     inst->mode = M_STEP;
     return ST_OK;
+}
+
+/* ---- Co-Simulation ------------------------------------------------------------------ */
+
+/* The sub-step core_do_step takes now: solver_step, unless the model defines its own. */
+#ifndef MODEL_SOLVER_STEP_NOW
+#define MODEL_SOLVER_STEP_NOW(m) ((m)->solver_step)
+#endif
+
+/* More sub-steps than this in one DoStep are refused: at about a microsecond each, a
+ * call that runs for minutes and cannot be interrupted. Below 2^31, so the count
+ * fits the sub-step loop's counter (a 32-bit long on Windows) too. */
+#define API_MAX_SUBSTEPS 1e8
+
+int api_check_do_step(Instance *inst, const char *fn, double t, double h) {
+    const double step = MODEL_SOLVER_STEP_NOW(&inst->s.d);
+    if (!isfinite(t)) {
+        LOG_ERROR(inst, "%s: communication point %g is not finite (FMU time %.12g)", fn, t, inst->s.d.time);
+        return 0;
+    }
+    if (!(h > 0) || !isfinite(h)) {
+        LOG_ERROR(inst, "%s: communication step size %g must be positive and finite (t=%.12g)", fn, h, t);
+        return 0;
+    }
+    if (!(t + h > t) || !isfinite(t + h)) {
+        LOG_ERROR(inst, "%s: communication step size %g does not advance the time %.17g (t + h = %.17g)", fn, h, t,
+                  t + h);
+        return 0;
+    }
+    /* (h / step is at most 1.8e308 / 1e-9, so inf for absurd h: no overflow to undefined behaviour) */
+    if (!(h / step <= API_MAX_SUBSTEPS)) {
+        LOG_ERROR(inst, "%s: communication step size %g s would take %.3g sub-steps of solver_step = %g s, more "
+                        "than the %.0e one DoStep may take (t=%.12g): use shorter communication steps or a larger "
+                        "solver_step", fn, h, h / step, step, API_MAX_SUBSTEPS, t);
+        return 0;
+    }
+    return 1;
 }
 
 /* ---- checks and refusals ---------------------------------------------------------- */
@@ -120,29 +230,80 @@ Status api_set_values(Instance *inst, const char *fn, const unsigned vr[], size_
 
 /* ---- FMU state -------------------------------------------------------------------- */
 
-static Status out_of_memory(Instance *inst, const char *fn) {
-    LOG_ERROR(inst, "%s: out of memory for an FMU state", fn);
-    return ST_ERROR;
+#define STATE_MAGIC 0x54535441u /* "ATST" */
+
+/* A state in memory: its tag (api_common.h), then what SetFMUstate restores. The tag
+ * comes first and has the same layout in every model, so the tag of any state of these
+ * FMUs can be read whatever its model. */
+typedef struct {
+    unsigned magic;       /* STATE_MAGIC while the state is allocated, 0 once freed */
+    unsigned fmi_version; /* FMI 2.0 states come from the importer's allocator, 3.0 from malloc */
+    size_t size;          /* sizeof(StoredState) of the model that made it */
+    char guid[40];        /* MODEL_GUID of the model that made it */
+    Snapshot snapshot;
+} StoredState;
+
+
+/* The state handle as one of this model's states, or NULL (logged) if it is not. */
+static StoredState *own_state(Instance *inst, const char *fn, const void *state) {
+    const StoredState *st = (const StoredState *)state;
+    if (!api_check_not_null(inst, fn, state, "the FMU state")) return NULL;
+    if (st->magic != STATE_MAGIC) {
+        LOG_ERROR(inst, "%s: the FMU state is not a state of this FMU (no state tag: freed already, or not from "
+                        "GetFMUstate/DeSerializeFMUstate)", fn);
+        return NULL;
+    }
+    if (st->fmi_version != MODEL_FMI_VERSION || st->size != sizeof(StoredState) ||
+        strncmp(st->guid, MODEL_GUID, sizeof st->guid) != 0) {
+        LOG_ERROR(inst, "%s: the FMU state belongs to another FMU (GUID %.39s, FMI %u.0, %u bytes), not to this "
+                        "one (GUID %s, FMI %d.0)", fn, st->guid, st->fmi_version, (unsigned)st->size, MODEL_GUID,
+                  MODEL_FMI_VERSION);
+        return NULL;
+    }
+    return (StoredState *)state;
+}
+
+/* *state itself if it holds one of this model's states (FMI: a state given in is
+ * overwritten), a new state if it is NULL; NULL (logged) otherwise. */
+static StoredState *state_to_write(Instance *inst, const char *fn, void **state, StateAllocate allocate) {
+    StoredState *st;
+    if (!api_check_not_null(inst, fn, state, "the FMU state pointer")) return NULL;
+    if (*state) return own_state(inst, fn, *state);
+    st = (StoredState *)allocate(inst, sizeof(StoredState));
+    if (!st) {
+        LOG_ERROR(inst, "%s: out of memory for an FMU state", fn);
+        return NULL;
+    }
+    memset(st, 0, sizeof *st);
+    st->magic = STATE_MAGIC;
+    st->fmi_version = MODEL_FMI_VERSION;
+    st->size = sizeof(StoredState);
+    snprintf(st->guid, sizeof st->guid, "%s", MODEL_GUID);
+    *state = st;
+    return st;
 }
 
 Status api_get_state(Instance *inst, const char *fn, void **state, StateAllocate allocate) {
-    if (!api_check_not_null(inst, fn, state, "the FMU state pointer")) return ST_ERROR;
-    if (!*state && !(*state = allocate(inst, sizeof(Snapshot)))) return out_of_memory(inst, fn);
-    memcpy(*state, &inst->s, sizeof(Snapshot));
+    StoredState *st = state_to_write(inst, fn, state, allocate);
+    if (!st) return ST_ERROR;
+    memcpy(&st->snapshot, &inst->s, sizeof(Snapshot));
     return ST_OK;
 }
 
 Status api_set_state(Instance *inst, const char *fn, const void *state) {
-    if (!api_check_not_null(inst, fn, state, "the FMU state")) return ST_ERROR;
-    core_restore(inst, (const Snapshot *)state);
+    const StoredState *st = own_state(inst, fn, state);
+    if (!st) return ST_ERROR;
+    core_restore(inst, &st->snapshot);
     return ST_OK;
 }
 
-Status api_free_state(Instance *inst, void **state, StateFree release) {
-    if (state && *state) {
-        release(inst, *state);
-        *state = NULL;
-    }
+Status api_free_state(Instance *inst, const char *fn, void **state, StateFree release) {
+    StoredState *st;
+    if (!state || !*state) return ST_OK;
+    if (!(st = own_state(inst, fn, *state))) return ST_ERROR; /* not ours: not freed */
+    st->magic = 0;
+    release(inst, st);
+    *state = NULL;
     return ST_OK;
 }
 
@@ -152,16 +313,104 @@ Status api_serialized_state_size(Instance *inst, const char *fn, size_t *size) {
     return ST_OK;
 }
 
-Status api_serialize_state(Instance *inst, const void *state, unsigned char bytes[], size_t size) {
-    return core_serialize(inst, (const Snapshot *)state, bytes, size);
+Status api_serialize_state(Instance *inst, const char *fn, const void *state, unsigned char bytes[], size_t size) {
+    const StoredState *st = own_state(inst, fn, state);
+    if (!st) return ST_ERROR;
+    return core_serialize(inst, &st->snapshot, bytes, size);
+}
+
+/* ---- FMU state read from bytes: every field checked ------------------------------ */
+
+static int refuse_state(Instance *inst, const char *fn, const char *what) {
+    LOG_ERROR(inst, "%s: the serialized state is refused: %s", fn, what);
+    return 0;
+}
+
+static double variable_value(const ModelData *d, const VarInfo *v) {
+    const char *p = (const char *)d + v->offset;
+    return v->type == T_REAL ? *(const double *)p : (double)*(const int *)p;
+}
+
+/* One variable: finite, a Boolean 0 or 1, parameters, inputs and Integers within
+ * their declared range and accepted by the model's own check of a set value. */
+static int check_variable(Instance *inst, const char *fn, const ModelData *d, unsigned vr) {
+    const VarInfo *v = &MODEL_VARS[vr];
+    const double x = variable_value(d, v);
+    const int settable = v->causality == C_PARAMETER || v->causality == C_INPUT;
+    char why[512], msg[256];
+    if (!isfinite(x)) {
+        snprintf(why, sizeof why, "variable '%s' is %g", v->name, x);
+    } else if (v->type == T_BOOLEAN && x != 0.0 && x != 1.0) {
+        snprintf(why, sizeof why, "Boolean variable '%s' is %g (not 0 or 1)", v->name, x);
+    } else if ((settable || v->type == T_INTEGER) && v->type != T_BOOLEAN && (x < v->min || x > v->max)) {
+        snprintf(why, sizeof why, "variable '%s' = %g [%s] is outside its range %g to %g", v->name, x, v->unit,
+                 v->min, v->max);
+    } else if (settable && model_validate(d, (ValueReference)vr, x, msg, sizeof msg)) {
+        snprintf(why, sizeof why, "variable '%s' = %g: %s", v->name, x, msg);
+    } else {
+        return 1;
+    }
+    return refuse_state(inst, fn, why);
+}
+
+/* The framework's own fields: time, the event bookkeeping, the dirty flag. */
+static int check_framework_fields(Instance *inst, const char *fn, const Snapshot *state) {
+    const ModelData *d = &state->d;
+    char why[256];
+    if (!isfinite(d->time)) {
+        snprintf(why, sizeof why, "its time is %g", d->time);
+        return refuse_state(inst, fn, why);
+    }
+    if (isnan(d->next_event_time)) return refuse_state(inst, fn, "its next event time is NaN");
+    for (int i = 0; i < NZ; i++) {
+        if (!isfinite(d->z_prev[i]) || (d->z_event_zero[i] != 0 && d->z_event_zero[i] != 1)) {
+            snprintf(why, sizeof why, "event indicator %d is %g (flag %d)", i, d->z_prev[i], d->z_event_zero[i]);
+            return refuse_state(inst, fn, why);
+        }
+    }
+    if (state->dirty != 0 && state->dirty != 1) return refuse_state(inst, fn, "its update flag is not 0 or 1");
+    return 1;
+}
+
+/* Calculated parameters and the model's internals: what model_init derives from the
+ * parameters must be what it derives from them now; the rest is the model's to check. */
+static int check_derived(Instance *inst, const char *fn, const ModelData *d) {
+    ModelData initialized;
+    char msg[256], why[512];
+    memcpy(&initialized, d, sizeof initialized);
+    model_init(&initialized);
+    for (unsigned vr = 0; vr < NUMBER_OF_VARIABLES; vr++) {
+        const VarInfo *v = &MODEL_VARS[vr];
+        if (v->causality == C_CALCULATED_PARAMETER && variable_value(d, v) != variable_value(&initialized, v)) {
+            snprintf(why, sizeof why, "calculated parameter '%s' = %.17g does not follow from the parameters "
+                     "(they give %.17g)", v->name, variable_value(d, v), variable_value(&initialized, v));
+            return refuse_state(inst, fn, why);
+        }
+    }
+    if (model_check_state(d, &initialized, msg, sizeof msg)) return refuse_state(inst, fn, msg);
+    return 1;
+}
+
+static int check_snapshot(Instance *inst, const char *fn, const Snapshot *state) {
+    char msg[256], why[512];
+    if (!check_framework_fields(inst, fn, state)) return 0;
+    for (unsigned vr = 0; vr < NUMBER_OF_VARIABLES; vr++)
+        if (!check_variable(inst, fn, &state->d, vr)) return 0;
+    /* relations between parameters, as when initialization ends */
+    if (model_validate(&state->d, NUMBER_OF_VARIABLES, 0.0, msg, sizeof msg)) {
+        snprintf(why, sizeof why, "inconsistent parameters: %s", msg);
+        return refuse_state(inst, fn, why);
+    }
+    return check_derived(inst, fn, &state->d);
 }
 
 Status api_deserialize_state(Instance *inst, const char *fn, const unsigned char bytes[], size_t size, void **state,
                              StateAllocate allocate) {
     Snapshot read;
+    StoredState *st;
     if (!api_check_not_null(inst, fn, state, "the FMU state pointer")) return ST_ERROR;
-    if (core_deserialize(inst, bytes, size, &read) != ST_OK) return ST_ERROR;
-    if (!*state && !(*state = allocate(inst, sizeof(Snapshot)))) return out_of_memory(inst, fn);
-    memcpy(*state, &read, sizeof read);
+    if (core_deserialize(inst, bytes, size, &read) != ST_OK || !check_snapshot(inst, fn, &read)) return ST_ERROR;
+    if (!(st = state_to_write(inst, fn, state, allocate))) return ST_ERROR;
+    memcpy(&st->snapshot, &read, sizeof read);
     return ST_OK;
 }

@@ -22,11 +22,12 @@
 #define MODEL_IDENTIFIER_STRING API_STR(MODEL_IDENTIFIER)
 
 /* The first line of every API function that takes an instance: the handle as an
- * Instance (the first member of each layer's instance struct) and the check that
- * function fn may be called in the instance's mode (a mask of Mode values). */
+ * Instance (the first member of each layer's instance struct), the check that it is
+ * a live instance of this library (api_is_live_instance) and that function fn may be
+ * called in the instance's mode (a mask of Mode values). */
 #define API_ENTER(handle, fn, allowed, error_status) \
     Instance *inst = (Instance *)(handle);            \
-    if (!core_check_mode(inst, fn, allowed)) return error_status
+    if (!api_is_live_instance(inst) || !core_check_mode(inst, fn, allowed)) return error_status
 
 /* When values may be read and written (the FMI 2.0 and 3.0 state machines). */
 #define API_GET_MODES (M_INSTANTIATED | M_RUNNING | M_TERMINATED)
@@ -42,6 +43,20 @@ typedef void (*StoreElement)(void *values, size_t i, double x);
         return (double)((const TYPE *)values)[i];                                                \
     }                                                                                            \
     static inline void store_##TYPE(void *values, size_t i, double x) { ((TYPE *)values)[i] = (TYPE)x; }
+
+/* ---- live instances ---------------------------------------------------------------- */
+
+/* The library keeps a list of the instances it created and has not freed. FreeInstance
+ * looks a handle up there before touching it, so a second free of the same handle (or
+ * a free of a handle that never was an instance of this library) is ignored instead
+ * of corrupting the heap: a freed handle is never dereferenced. Every other call
+ * checks the instance's owner tag, which a live instance carries and a handle of
+ * another FMU lacks (the tag is cleared when the instance is freed, but a freed
+ * handle's memory cannot be read safely in general: only FreeInstance is defined). */
+int api_register_instance(Instance *inst, const char *fn);
+/* 1 when handle was a live instance (now no longer: the caller frees it), 0 if not. */
+int api_unregister_instance(const void *handle);
+int api_is_live_instance(const Instance *inst);
 
 /* ---- instantiation and life cycle ------------------------------------------------ */
 
@@ -63,6 +78,13 @@ Status api_unsupported(Instance *inst, const char *fn, const char *why);
 /* A getter/setter of a type the model has no variables of: valid with no values only. */
 Status api_no_variables_of_type(Instance *inst, const char *fn, const unsigned vr[], size_t nvr);
 
+/* ---- Co-Simulation ------------------------------------------------------------------ */
+
+/* The arguments of DoStep: a finite communication point, a positive finite step that
+ * advances the time, and no more sub-steps of solver_step than API_MAX_SUBSTEPS (one
+ * DoStep cannot be interrupted: no asynchronous step, no CancelStep). */
+int api_check_do_step(Instance *inst, const char *fn, double t, double h);
+
 /* ---- get / set -------------------------------------------------------------------- */
 
 /* Arrays given for nvr values, and n_values (FMI 3.0's nValues; FMI 2.0 passes nvr)
@@ -78,14 +100,20 @@ Status api_set_values(Instance *inst, const char *fn, const unsigned vr[], size_
 
 /* ---- FMU state: a Snapshot in memory the layer allocates and frees ---------------- */
 
+/* An FMU state in memory carries a tag (a magic number, the FMI version, its size and
+ * the model's GUID), checked wherever a state handle comes in: a state of another
+ * model, of the other FMI version (allocated differently) or freed already is
+ * refused with a message instead of being read past its end. States read from bytes
+ * (DeSerialize) have every field checked as if it had been set through the API. */
+
 typedef void *(*StateAllocate)(Instance *inst, size_t size);
 typedef void (*StateFree)(Instance *inst, void *state);
 
 Status api_get_state(Instance *inst, const char *fn, void **state, StateAllocate allocate);
 Status api_set_state(Instance *inst, const char *fn, const void *state);
-Status api_free_state(Instance *inst, void **state, StateFree release);
+Status api_free_state(Instance *inst, const char *fn, void **state, StateFree release);
 Status api_serialized_state_size(Instance *inst, const char *fn, size_t *size);
-Status api_serialize_state(Instance *inst, const void *state, unsigned char bytes[], size_t size);
+Status api_serialize_state(Instance *inst, const char *fn, const void *state, unsigned char bytes[], size_t size);
 Status api_deserialize_state(Instance *inst, const char *fn, const unsigned char bytes[], size_t size, void **state,
                              StateAllocate allocate);
 

@@ -60,12 +60,17 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
         functions->freeMemory(f);
         return NULL;
     }
+    if (!api_register_instance(&f->core, "fmi2Instantiate")) {
+        functions->freeMemory(f);
+        return NULL;
+    }
     return f;
 }
 
+/* A handle that is not a live instance (freed already, never one) is left alone. */
 FMI2_Export void fmi2FreeInstance(fmi2Component c) {
     Fmi2Instance *f = (Fmi2Instance *)c;
-    if (f) f->cb.freeMemory(f);
+    if (api_unregister_instance(f)) f->cb.freeMemory(f);
 }
 
 FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
@@ -139,7 +144,7 @@ FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
 
 FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ENTER("fmi2FreeFMUstate", M_ANY);
-    RETURN(api_free_state(inst, FMUstate, free_state));
+    RETURN(api_free_state(inst, "fmi2FreeFMUstate", FMUstate, free_state));
 }
 
 FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
@@ -150,7 +155,7 @@ FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate 
 FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
                                              size_t size) {
     ENTER("fmi2SerializeFMUstate", M_ANY);
-    RETURN(api_serialize_state(inst, FMUstate, (unsigned char *)serializedState, size));
+    RETURN(api_serialize_state(inst, "fmi2SerializeFMUstate", FMUstate, (unsigned char *)serializedState, size));
 }
 
 FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
@@ -230,6 +235,7 @@ FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind
 FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                                   fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     ENTER("fmi2DoStep", M_STEP);
+    if (!api_check_do_step(inst, "fmi2DoStep", currentCommunicationPoint, communicationStepSize)) return fmi2Error;
     RETURN(core_do_step(inst, currentCommunicationPoint, communicationStepSize));
 }
 

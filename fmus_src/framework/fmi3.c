@@ -47,7 +47,8 @@ static fmi3Instance instantiate(Kind kind, const char *fn, fmi3String instanceNa
     f->env = env;
     f->logger = logger;
     core_setup(&f->core, kind, instanceName ? instanceName : MODEL_IDENTIFIER_STRING, loggingOn, log_fmi3);
-    if (!api_check_identity(&f->core, fn, instanceName, token, "instantiation token")) {
+    if (!api_check_identity(&f->core, fn, instanceName, token, "instantiation token") ||
+        !api_register_instance(&f->core, fn)) {
         free(f);
         return NULL;
     }
@@ -80,7 +81,7 @@ FMI3_Export fmi3Instance fmi3InstantiateCoSimulation(
                                  loggingOn, instanceEnvironment, logMessage);
     if (f && eventModeUsed) {
         LOG_ERROR((Instance *)f, "fmi3InstantiateCoSimulation: event mode is not supported (hasEventMode=false)");
-        free(f);
+        fmi3FreeInstance(f);
         return NULL;
     }
     return f;
@@ -97,7 +98,10 @@ FMI3_Export fmi3Instance fmi3InstantiateScheduledExecution(
     return NULL;
 }
 
-FMI3_Export void fmi3FreeInstance(fmi3Instance instance) { free(instance); }
+/* A handle that is not a live instance (freed already, never one) is left alone. */
+FMI3_Export void fmi3FreeInstance(fmi3Instance instance) {
+    if (api_unregister_instance(instance)) free(instance);
+}
 
 FMI3_Export fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
                                                    fmi3Float64 tolerance, fmi3Float64 startTime,
@@ -251,7 +255,7 @@ FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUSt
 
 FMI3_Export fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     ENTER("fmi3FreeFMUState", M_ANY);
-    RETURN(api_free_state(inst, FMUState, free_state));
+    RETURN(api_free_state(inst, "fmi3FreeFMUState", FMUState, free_state));
 }
 
 FMI3_Export fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
@@ -262,7 +266,7 @@ FMI3_Export fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMU
 FMI3_Export fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                              size_t size) {
     ENTER("fmi3SerializeFMUState", M_ANY);
-    RETURN(api_serialize_state(inst, FMUState, serializedState, size));
+    RETURN(api_serialize_state(inst, "fmi3SerializeFMUState", FMUState, serializedState, size));
 }
 
 FMI3_Export fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
@@ -460,7 +464,9 @@ FMI3_Export fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentComm
                                   fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
     Status st;
     ENTER("fmi3DoStep", M_STEP);
-    st = core_do_step(inst, currentCommunicationPoint, communicationStepSize);
+    st = !api_check_do_step(inst, "fmi3DoStep", currentCommunicationPoint, communicationStepSize)
+             ? ST_ERROR
+             : core_do_step(inst, currentCommunicationPoint, communicationStepSize);
     if (eventHandlingNeeded) *eventHandlingNeeded = false;
     if (terminateSimulation) *terminateSimulation = false;
     if (earlyReturn) *earlyReturn = false;

@@ -37,6 +37,9 @@ typedef struct Instance Instance;
 typedef void (*LogFunction)(Instance *inst, Status status, const char *category, const char *message);
 
 struct Instance {
+    /* The library that created the instance while it is live (api_common.c; cleared
+     * when it is freed): first, so checking a handle from elsewhere reads little. */
+    const void *owner;
     Snapshot s;
     Mode mode;
     Kind kind;

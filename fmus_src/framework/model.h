@@ -136,6 +136,13 @@ bool model_event_update(ModelData *m);
  * sets could pass through (ExitInitializationMode fails with the message). */
 const char *model_validate(const ModelData *m, ValueReference vr, double value, char *msg, size_t n);
 
+/* Checks the model's own data (ModelInternal) of an FMU state read from bytes
+ * (DeSerializeFMUstate), which may come from anywhere: every variable has been
+ * checked already (finite, in range, consistent). `initialized` is the same state
+ * after model_init, to compare internals that follow from the parameters. Returns
+ * NULL when the model can go on from the state, otherwise writes why into msg. */
+const char *model_check_state(const ModelData *m, const ModelData *initialized, char *msg, size_t n);
+
 /* ---- provided by the framework (solver.c) --------------------------------------- */
 
 /* One fixed Dormand-Prince 5(4) step of length h, 5th-order solution (ode5). */
