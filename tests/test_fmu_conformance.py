@@ -1,6 +1,7 @@
 """Every built-in FMU on its own, through fmpy (and fmutool, libcosim): static
 validation, Co-Simulation against Model Exchange, FMU state round trips, API misuse.
-No orchestrator is involved."""
+No orchestrator is involved. The tests marked fmu_misuse (the FMU's own code on
+ordinary and misused calls) also run against the sanitizer build (.ci/sanitize)."""
 from __future__ import annotations
 
 import ctypes
@@ -102,6 +103,7 @@ fmi2GetBooleanStatus fmi2GetStringStatus""".split()
 
 # ---- Co-Simulation against Model Exchange ----------------------------------------
 
+@pytest.mark.fmu_misuse
 def test_cosimulation_and_model_exchange_agree(model_identifier, fmu_path):
     """ode5 inside the FMU (CS) and fmpy's CVode on the ME interface give the same
     trajectories: both integrate the same equations, so any disagreement beyond the
@@ -137,6 +139,7 @@ def _run(s, fmu, t0, n, h, names):
     return np.array(out), t
 
 
+@pytest.mark.fmu_misuse
 def test_state_round_trip_is_bit_exact(loaded, model_identifier):
     ex = EXERCISES[model_identifier]
     s = start_cs(loaded, ex)
@@ -161,6 +164,7 @@ def test_state_round_trip_is_bit_exact(loaded, model_identifier):
     s.terminate(); s.freeInstance()
 
 
+@pytest.mark.fmu_misuse
 def test_deserialize_rejects_foreign_bytes(loaded, model_identifier):
     s = start_cs(loaded, EXERCISES[model_identifier])
     blob = s.serializeFMUstate(s.getFMUstate())
@@ -175,6 +179,7 @@ def test_deserialize_rejects_foreign_bytes(loaded, model_identifier):
 
 # ---- several instances ------------------------------------------------------------
 
+@pytest.mark.fmu_misuse
 def test_instances_are_independent(loaded, model_identifier):
     """Two instances side by side (MotorGroup runs twice), one freed while the other
     keeps stepping, give the same numbers as one instance alone."""
@@ -196,6 +201,7 @@ def test_instances_are_independent(loaded, model_identifier):
 
 # ---- API misuse: an error status and a log line, never a crash --------------------
 
+@pytest.mark.fmu_misuse
 def test_wrong_guid_is_refused(loaded, capsys):
     s = loaded.slave()
     s.guid = "{00000000-0000-0000-0000-000000000000}"
@@ -204,6 +210,7 @@ def test_wrong_guid_is_refused(loaded, capsys):
     assert "GUID" in capsys.readouterr().out
 
 
+@pytest.mark.fmu_misuse
 def test_do_step_before_initialization(loaded, capsys):
     s = loaded.slave()
     s.instantiate()
@@ -213,6 +220,7 @@ def test_do_step_before_initialization(loaded, capsys):
     s.freeInstance()
 
 
+@pytest.mark.fmu_misuse
 def test_do_step_wrong_time_and_size(loaded, model_identifier, capsys):
     s = start_cs(loaded, EXERCISES[model_identifier])
     with pytest.raises(FMICallException):
@@ -227,6 +235,7 @@ def test_do_step_wrong_time_and_size(loaded, model_identifier, capsys):
     s.freeInstance()
 
 
+@pytest.mark.fmu_misuse
 def test_unknown_value_reference_and_wrong_type(loaded, model_identifier, capsys):
     s = start_cs(loaded, EXERCISES[model_identifier])
     n = len(loaded.md.modelVariables)
@@ -243,6 +252,7 @@ def test_unknown_value_reference_and_wrong_type(loaded, model_identifier, capsys
     s.freeInstance()
 
 
+@pytest.mark.fmu_misuse
 def test_null_arrays(loaded, model_identifier, capsys):
     s = start_cs(loaded, EXERCISES[model_identifier])
     vr = (ctypes.c_uint * 1)(0)
@@ -257,6 +267,7 @@ def test_null_arrays(loaded, model_identifier, capsys):
     s.freeInstance()
 
 
+@pytest.mark.fmu_misuse
 def test_fixed_parameter_after_initialization(loaded, model_identifier, capsys):
     s = start_cs(loaded, EXERCISES[model_identifier])
     with pytest.raises(FMICallException):
@@ -265,6 +276,7 @@ def test_fixed_parameter_after_initialization(loaded, model_identifier, capsys):
     s.freeInstance()
 
 
+@pytest.mark.fmu_misuse
 def test_output_cannot_be_set(loaded, model_identifier, capsys):
     s = start_cs(loaded, EXERCISES[model_identifier])
     calc = next(v for v in loaded.md.modelVariables
@@ -275,6 +287,7 @@ def test_output_cannot_be_set(loaded, model_identifier, capsys):
     s.freeInstance()
 
 
+@pytest.mark.fmu_misuse
 def test_non_finite_input_is_rejected_and_nothing_changes(loaded, model_identifier, capsys):
     ex = EXERCISES[model_identifier]
     s = start_cs(loaded, ex)
@@ -288,6 +301,7 @@ def test_non_finite_input_is_rejected_and_nothing_changes(loaded, model_identifi
     s.freeInstance()
 
 
+@pytest.mark.fmu_misuse
 def test_out_of_range_value_is_rejected_atomically(loaded, model_identifier, capsys):
     """A call setting a valid and an invalid value changes neither."""
     ex = EXERCISES[model_identifier]
@@ -306,6 +320,7 @@ def test_out_of_range_value_is_rejected_atomically(loaded, model_identifier, cap
     s.freeInstance()
 
 
+@pytest.mark.fmu_misuse
 def test_unsupported_functions_return_error(loaded, model_identifier, capsys):
     s = start_cs(loaded, EXERCISES[model_identifier])
     d = s.dll
@@ -317,6 +332,7 @@ def test_unsupported_functions_return_error(loaded, model_identifier, capsys):
     s.freeInstance()
 
 
+@pytest.mark.fmu_misuse
 def test_model_exchange_event_loop_terminates(loaded, model_identifier):
     """valuesOfContinuousStatesChanged and newDiscreteStatesNeeded stay false when
     nothing changed, so an importer's event iteration ends."""

@@ -62,6 +62,7 @@ def test_fmi3_has_the_fmi2_interface(model_identifier):
     assert md3.guid == md2.guid
 
 
+@pytest.mark.fmu_misuse  # the FMI 3.0 layer's ordinary calls, in the sanitizer run too
 def test_fmi3_cosimulation_reproduces_fmi2(model_identifier):
     """Same solver, same equations: equal to round-off (fmpy's FMI 2 and FMI 3 hosts
     compute the communication points differently, so the last bit may differ)."""
@@ -72,6 +73,7 @@ def test_fmi3_cosimulation_reproduces_fmi2(model_identifier):
         assert np.max(np.abs(r2[name] - r3[name])) <= 1e-12 * scale, name
 
 
+@pytest.mark.fmu_misuse  # the FMI 3.0 layer's ordinary calls, in the sanitizer run too
 def test_fmi3_model_exchange_agrees_with_cosimulation(model_identifier):
     cs = _simulate(fmu_path(model_identifier, fmi_version=3), model_identifier)
     me = _simulate(fmu_path(model_identifier, fmi_version=3), model_identifier, "ModelExchange")
