@@ -140,7 +140,7 @@ def _json_path(parts) -> str:
     return out
 
 
-def _schema_error_message(err: jsonschema.ValidationError) -> tuple[str, str]:
+def schema_error_message(err: jsonschema.ValidationError) -> tuple[str, str]:
     """(json path, problem) of the most specific schema violation."""
     # A signal fails 'oneOf' as a whole: report the branch its 'type' asks for.
     if err.validator == "oneOf" and isinstance(err.instance, dict) and err.context:
@@ -149,7 +149,7 @@ def _schema_error_message(err: jsonschema.ValidationError) -> tuple[str, str]:
         if declared in branches:
             sub = [e for e in err.context if e.relative_schema_path[0] == branches[declared]]
             if sub:
-                return _schema_error_message(jsonschema.exceptions.best_match(sub))
+                return schema_error_message(jsonschema.exceptions.best_match(sub))
         elif "to" in err.instance or "type" in err.instance:
             return (_json_path(err.absolute_path) + ".type",
                     f"unknown signal type {declared!r}; expected constant, time_table or track_table")
@@ -169,7 +169,7 @@ def check_schema(doc: Any, file: str | Path) -> None:
     errors = sorted(validator.iter_errors(doc), key=lambda e: (len(e.absolute_path), e.path))
     if errors:
         best = jsonschema.exceptions.best_match(errors)
-        path, problem = _schema_error_message(best)
+        path, problem = schema_error_message(best)
         raise ScenarioError(file, path, problem)
 
 

@@ -26,7 +26,7 @@ V_DC = 750.0
 R_ARM = RQ + R2
 L_ARM = LQ + L2
 IF_FULL = UF / RF                 # 22.78 A, the paper's "about 22 A"
-ESTABLISHED = {"i_f": IF_FULL, "x_field": UF}   # field already built up
+ESTABLISHED = {"i_f_start": IF_FULL}   # field already built up (x_field then starts at Rf*i_f = uf)
 K_EB = 0.9                        # the model's e_b_ref share of v_dc (set explicitly)
 
 
@@ -120,7 +120,7 @@ def test_armature_reaction_cancels_but_never_reverses_the_flux(path):
     request at standstill: the current reaches 460 A long before the field builds up, the armature reaction
     aa*|i_a|^nn then exceeds a*(1-exp(-b*|i_f|)) and Eq 13's max(0, ...) holds the flux
     (and the torque) at zero instead of reversing it."""
-    r = sim(path, 1.0, (V_DC, 0.0, 5000.0), start={"i_f": 0.8, "uf": 20.0},
+    r = sim(path, 1.0, (V_DC, 0.0, 5000.0), start={"i_f_start": 0.8, "uf": 20.0},
             outputs=("torque", "i_a", "i_f", "phi"), step=1e-4)
     reaction_wins = A * (1 - np.exp(-B * np.abs(r["i_f"]))) < AA * np.abs(r["i_a"]) ** NN
     assert reaction_wins.sum() > 100

@@ -46,16 +46,41 @@ typedef enum { I_NONE, I_EXACT, I_APPROX, I_CALCULATED } Initial;
 #define MODEL_OUTPUT_DEPENDENCIES(D)
 #endif
 
+/* Initial conditions as parameters (the Modelica convention): a model lists
+ * P(state, start) for each continuous state whose initial value it calculates from
+ * parameters, `start` being an expression of the fields of `m` (e.g. m->v_start, or
+ * the PI integrator value that holds a start current steady). Such a state has
+ * initial = I_CALCULATED in the variable table (describe.c refuses the build
+ * otherwise); the framework sets it from `start` whenever the FMU computes its
+ * initialization values (before model_init), so any importer that sets parameters,
+ * and nothing else, gets the intended start: an SSP parameter binding, libcosim,
+ * fmpy. States not listed keep initial = I_EXACT and the start value a master sets. */
+#ifndef MODEL_STATE_STARTS
+#define MODEL_STATE_STARTS(P)
+#endif
+
 #ifndef MODEL_NUMBER_OF_EVENT_INDICATORS
 #define MODEL_NUMBER_OF_EVENT_INDICATORS 0
 #endif
 #define NZ MODEL_NUMBER_OF_EVENT_INDICATORS
 
+/* The sub-step the Co-Simulation solver takes now. A model whose stiffness changes
+ * with a discrete mode defines its own (PowerSupply: a small step only while the
+ * pre-charge resistor is in circuit). */
+#ifndef MODEL_SOLVER_STEP_NOW
+#define MODEL_SOLVER_STEP_NOW(m) ((m)->solver_step)
+#endif
+/* Why the default MODEL_SOLVER_STEP is what it is (the model's eigenvalues), appended
+ * to the description of solver_step. */
+#ifndef MODEL_SOLVER_STEP_REASON
+#define MODEL_SOLVER_STEP_REASON ""
+#endif
+
 /* Variables every model has, ahead of its own: the internal solver step of the
  * Co-Simulation interface (fixed-step Dormand-Prince, ode5). */
 #define FRAMEWORK_VARIABLES(X) \
     X(T_REAL, solver_step, C_PARAMETER, V_FIXED, I_EXACT, MODEL_SOLVER_STEP, 1e-9, 1.0, "s", \
-      "Fixed internal step of the Co-Simulation Dormand-Prince (ode5) solver; each communication step is split into equal sub-steps no longer than this")
+      "Fixed internal step of the Co-Simulation Dormand-Prince (ode5) solver; each communication step is split into equal sub-steps no longer than this" MODEL_SOLVER_STEP_REASON)
 
 #define ALL_VARIABLES(X) FRAMEWORK_VARIABLES(X) MODEL_VARIABLES(X)
 
@@ -113,12 +138,15 @@ extern const size_t DERIVATIVE_OFFSET[NX > 0 ? NX : 1];
 
 /* Initial discrete modes and internals from parameters and start values. Called when
  * leaving initialization mode and before outputs are read during initialization, so
- * it may run more than once and must be idempotent. Must not change states. */
+ * it may run more than once and must be idempotent. Must not change states (the
+ * calculated ones of MODEL_STATE_STARTS are already set when it runs). */
 void model_init(ModelData *m);
 
 /* All algebraic outputs and state derivatives at m->time from states, inputs and
  * parameters. Called many times per step (solver stages): no side effects beyond the
- * output/derivative fields. */
+ * output/derivative fields, except caches in ModelInternal of quantities that depend
+ * on inputs and parameters only (recomputed when those inputs changed; model_init
+ * invalidates them, as parameters change only during initialization). */
 void model_calculate(ModelData *m);
 
 /* NZ event indicators; a sign change triggers model_event_update. */
@@ -145,7 +173,10 @@ const char *model_check_state(const ModelData *m, const ModelData *initialized, 
 
 /* ---- provided by the framework (solver.c) --------------------------------------- */
 
-/* One fixed Dormand-Prince 5(4) step of length h, 5th-order solution (ode5). */
-void solver_dopri5_step(ModelData *m, double h);
+/* One fixed Dormand-Prince 5(4) step of length h, 5th-order solution (ode5).
+ * derivatives_current: m's derivative fields already hold f at m->time and the
+ * present states and inputs (model_calculate ran since the last change), so the first
+ * stage is taken from them instead of being evaluated again (first same as last). */
+void solver_dopri5_step(ModelData *m, double h, bool derivatives_current);
 
 #endif
