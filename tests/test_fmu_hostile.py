@@ -213,6 +213,24 @@ def test_calculated_parameter_that_does_not_follow_is_refused(model, name, capsy
         fmu.cleanup()
 
 
+def test_motor_group_cached_limits_that_do_not_follow_are_refused(capsys):
+    """MotorGroup caches its torque limit per v_dc and omega_m (ModelInternal); a state
+    whose cache (and the outputs copied from it) was forged is refused."""
+    fmu = Loaded(fmu_path("MotorGroup"))
+    try:
+        s = start_cs(fmu, EXERCISES["MotorGroup"])
+        s.doStep(0.0, 1e-3)
+        limit = s.getReal([fmu.vr("torque_max_motoring")])[0]
+        blob = serialized(s)
+        old, new = struct.pack("<d", limit), struct.pack("<d", 2.0 * limit)
+        assert blob.count(old) >= 2   # the output and the cache
+        out = refused(s, blob.replace(old, new), capsys)
+        assert "cached limits" in out and "do not follow from the parameters" in out, out
+        s.freeInstance()
+    finally:
+        fmu.cleanup()
+
+
 def test_signal_source_segment_outside_its_table_is_refused(capsys):
     """The latched step segment indexes the breakpoint table: an index beyond it would
     read outside the instance."""
@@ -259,13 +277,14 @@ def test_non_finite_and_absurd_steps_are_refused(loaded, model_identifier, capsy
         (0.0, 0.0, "communication step size 0 must be positive"),
         (0.0, -1.0, "communication step size -1 must be positive"),
         (0.0, 1e300, "communication step size 1e+300 s would take"),
-        (0.0, 2e8 * solver_step, f"communication step size {2e8 * solver_step:g} s would take 2e+08 sub-steps "
-                                 f"of solver_step = {solver_step:g} s, more than the 1e+08"),
+        # (PowerSupply's pre-charge takes even smaller sub-steps than solver_step)
+        (0.0, 2e8 * solver_step, f"communication step size {2e8 * solver_step:g} s would take "),
     ]
     for t, h, message in cases:
         assert do_step_status(s, t, h) == FMI_ERROR, (t, h)
         out = capsys.readouterr().out
         assert f"fmi2DoStep: {message}" in out, (t, h, out)
+        assert "sub-steps" not in message or "more than the 1e+08 one DoStep may take" in out, out
     assert outputs(loaded, s, ex) == before, "a refused step changed the outputs"
     assert s.getRealStatus(2) == 0.0   # fmi2LastSuccessfulTime: still at the start
     s.doStep(0.0, ex.step)                 # the instance goes on from where it was

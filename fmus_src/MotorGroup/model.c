@@ -439,5 +439,22 @@ const char *model_check_state(const ModelData *m, const ModelData *initialized, 
         snprintf(msg, n, "PWM duty %g / next sampling time %g (finite)", s->duty_held, s->t_sample);
         return msg;
     }
+    /* the cached limits: none yet (NaN), or those of the inputs they were computed for */
+    if (!isnan(s->limits_v_dc) || !isnan(s->limits_omega_m)) {
+        ModelData fresh = *m;
+        fresh.v_dc = s->limits_v_dc;
+        fresh.omega_m = s->limits_omega_m;
+        fresh.in.limits_v_dc = NAN;
+        update_limits(&fresh);
+        if (!isfinite(s->limits_v_dc) || !isfinite(s->limits_omega_m) ||
+            fresh.in.current_cap_motoring != s->current_cap_motoring ||
+            fresh.in.torque_max_motoring != s->torque_max_motoring ||
+            fresh.in.torque_max_braking != s->torque_max_braking) {
+            snprintf(msg, n, "cached limits (current cap %g A, torque %g / %g N.m at v_dc = %g V, omega_m = %g rad/s) "
+                     "do not follow from the parameters", s->current_cap_motoring, s->torque_max_motoring,
+                     s->torque_max_braking, s->limits_v_dc, s->limits_omega_m);
+            return msg;
+        }
+    }
     return NULL;
 }

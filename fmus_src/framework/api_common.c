@@ -134,18 +134,13 @@ Status api_enter_continuous_time_mode(Instance *inst) {
 
 /* ---- Co-Simulation ------------------------------------------------------------------ */
 
-/* The sub-step core_do_step takes now: solver_step, unless the model defines its own. */
-#ifndef MODEL_SOLVER_STEP_NOW
-#define MODEL_SOLVER_STEP_NOW(m) ((m)->solver_step)
-#endif
-
 /* More sub-steps than this in one DoStep are refused: at about a microsecond each, a
  * call that runs for minutes and cannot be interrupted. Below 2^31, so the count
  * fits the sub-step loop's counter (a 32-bit long on Windows) too. */
 #define API_MAX_SUBSTEPS 1e8
 
 int api_check_do_step(Instance *inst, const char *fn, double t, double h) {
-    const double step = MODEL_SOLVER_STEP_NOW(&inst->s.d);
+    const double step = MODEL_SOLVER_STEP_NOW(&inst->s.d); /* the sub-step core_do_step takes now (model.h) */
     if (!isfinite(t)) {
         LOG_ERROR(inst, "%s: communication point %g is not finite (FMU time %.12g)", fn, t, inst->s.d.time);
         return 0;
@@ -161,9 +156,9 @@ int api_check_do_step(Instance *inst, const char *fn, double t, double h) {
     }
     /* (h / step is at most 1.8e308 / 1e-9, so inf for absurd h: no overflow to undefined behaviour) */
     if (!(h / step <= API_MAX_SUBSTEPS)) {
-        LOG_ERROR(inst, "%s: communication step size %g s would take %.3g sub-steps of solver_step = %g s, more "
-                        "than the %.0e one DoStep may take (t=%.12g): use shorter communication steps or a larger "
-                        "solver_step", fn, h, h / step, step, API_MAX_SUBSTEPS, t);
+        LOG_ERROR(inst, "%s: communication step size %g s would take %.3g sub-steps of %g s (the model's solver "
+                        "step now), more than the %.0e one DoStep may take (t=%.12g): use shorter communication "
+                        "steps or a larger solver_step", fn, h, h / step, step, API_MAX_SUBSTEPS, t);
         return 0;
     }
     return 1;

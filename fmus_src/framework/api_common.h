@@ -81,8 +81,8 @@ Status api_no_variables_of_type(Instance *inst, const char *fn, const unsigned v
 /* ---- Co-Simulation ------------------------------------------------------------------ */
 
 /* The arguments of DoStep: a finite communication point, a positive finite step that
- * advances the time, and no more sub-steps of solver_step than API_MAX_SUBSTEPS (one
- * DoStep cannot be interrupted: no asynchronous step, no CancelStep). */
+ * advances the time, and no more sub-steps (of MODEL_SOLVER_STEP_NOW) than one DoStep
+ * may take, 1e8 (one DoStep cannot be interrupted: no asynchronous step, no CancelStep). */
 int api_check_do_step(Instance *inst, const char *fn, double t, double h);
 
 /* ---- get / set -------------------------------------------------------------------- */
