@@ -151,3 +151,18 @@ foreach(M IN LISTS FMU_MODELS)
     add_fmu(${M} ${V})
   endforeach()
 endforeach()
+
+# ---- the master's stepping kernel (orchestrator/native) --------------------------
+# A plain shared library loaded over ctypes by orchestrator.native; installed next to
+# its binding. -ffp-contract=off: no fused multiply-adds, so its arithmetic is the
+# Python engine's bit for bit.
+set(KERNEL_SRC "${CMAKE_CURRENT_SOURCE_DIR}/../orchestrator/native" CACHE PATH "Folder of the stepping kernel's C source")
+set(KERNEL_INSTALL_DIR "orchestrator/native" CACHE STRING "Install destination of the stepping kernel")
+add_library(traction_kernel SHARED "${KERNEL_SRC}/kernel.c")
+target_include_directories(traction_kernel PRIVATE "${KERNEL_SRC}")
+target_include_directories(traction_kernel SYSTEM PRIVATE "${FMI_HEADERS_DIR}")
+target_compile_options(traction_kernel PRIVATE ${FMU_WARNINGS} -ffp-contract=off)
+target_link_libraries(traction_kernel PRIVATE m)
+set_target_properties(traction_kernel PROPERTIES PREFIX "" C_VISIBILITY_PRESET default
+                      LIBRARY_OUTPUT_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/lib/kernel")
+install(TARGETS traction_kernel LIBRARY DESTINATION "${KERNEL_INSTALL_DIR}" RUNTIME DESTINATION "${KERNEL_INSTALL_DIR}")

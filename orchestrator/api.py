@@ -40,7 +40,7 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
         overrides: list[str] | dict | None = None, algorithm: str | None = None,
         step_s: float | None = None, stop_time_s: float | None = None,
         plots: bool = True, progress: bool = False, timing: bool = False,
-        fmu_logging: bool = False) -> Result:
+        fmu_logging: bool = False, engine: str = "native") -> Result:
     """Run a scenario (a built-in name such as ``"paper1"``, a path, or a dict).
 
     Everything is checked first: a bad scenario raises ScenarioError and writes
@@ -48,14 +48,18 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
     plots are written there. A run that stops early (FMU error, NaN) returns a Result
     with ``complete=False`` and its ``error``; the files are marked INCOMPLETE.
     ``overrides``: ``["motor_1.Rq=0.1128", ...]`` or ``{"motor_1.Rq": 0.1128}``.
+    ``engine``: ``"native"`` (the compiled stepping kernel; a system it cannot step,
+    such as one with a Model Exchange component, runs on Python) or ``"python"``
+    (the reference loop); both give the same results bit for bit.
     """
     system = prepare(scenario, overrides, algorithm, step_s, stop_time_s)
     sc = system.scenario
     master = Master(system, logging_on=fmu_logging)
-    data = master.run(progress=progress, timing=timing)
+    data = master.run(progress=progress, timing=timing, engine=engine)
     df = build_dataframe(data)
     params = parameter_values(system)
     summary = compute_summary(df, data, sc.name, sc.method, sc.step_s, params)
+    summary["engine"] = data.engine
     if timing:
         summary["fmu_step_time_s"] = data.fmu_step_time_s
     result = Result(scenario=sc.name, data=df, summary=summary, complete=data.complete,

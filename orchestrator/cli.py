@@ -2,6 +2,7 @@
 
     python -m orchestrator run SCENARIO [--out DIR] [--set comp.param=value ...]
                                         [--algorithm jacobi|gauss-seidel] [--step S]
+                                        [--engine native|python]
     python -m orchestrator validate SCENARIO
     python -m orchestrator list
     python -m orchestrator fmus [--copy DIR] [MODEL ...]
@@ -85,7 +86,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else _default_out_dir(args.scenario)
     result = run(args.scenario, out_dir=out, overrides=args.set, algorithm=args.algorithm, step_s=args.step,
-                 stop_time_s=args.stop, plots=not args.no_plots, progress=not args.quiet)
+                 stop_time_s=args.stop, plots=not args.no_plots, progress=not args.quiet, engine=args.engine)
     s = result.summary
     if not args.quiet:
         keys = ["distance_m", "top_speed_m_s", "time_to_standstill_s", "energy_from_line_J",
@@ -133,6 +134,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--stop", type=float, metavar="T", help="stop time [s] (default: the scenario's)")
     r.add_argument("--no-plots", action="store_true", help="do not draw the PNG figures")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary print")
+    r.add_argument("--engine", choices=["native", "python"], default="native",
+                   help="stepping engine: the compiled kernel (default) or the reference Python loop; "
+                        "same results bit for bit")
     r.set_defaults(func=_cmd_run)
 
     v = sub.add_parser("validate", help="check a scenario against its FMUs without running it")

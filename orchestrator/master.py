@@ -39,6 +39,7 @@ import numpy as np
 import fmpy
 from fmpy import fmi2
 
+from . import native
 from .system import Component, SignalFeed, System, Variable
 
 log = logging.getLogger(__name__)
@@ -617,6 +618,9 @@ class RunData:
     fmu_step_time_s: float | None = None
     units: dict[str, str] = field(default_factory=dict)
     descriptions: dict[str, str] = field(default_factory=dict)
+    engine: str | None = None  # "native" or "python": the engine that stepped (None: did not get to step)
+    loop_time_s: float | None = None  # wall time of the macro-step loop alone (complete runs)
+    fmu_exchange_time_s: float | None = None  # inside the FMUs' set/get (native engine, timing)
 
 
 class Master:
@@ -780,9 +784,12 @@ class Master:
         self._unzip_dirs = []
 
     # -- stepping ----------------------------------------------------------------
-    def run(self, progress: bool = False, timing: bool = False) -> RunData:
+    def run(self, progress: bool = False, timing: bool = False, engine: str = "native") -> RunData:
         """Initialize and step to the stop time; never raises for a failed step:
-        the returned RunData is then marked incomplete and holds what was recorded."""
+        the returned RunData is then marked incomplete and holds what was recorded.
+        ``engine``: ``"native"`` (the compiled kernel of orchestrator.native steps the
+        loop below; falls back to Python for what it cannot step) or ``"python"`` (the
+        loop below, the reference engine)."""
         sc = self.sc
         wall0 = _time.perf_counter()
         n_steps, h, t0 = sc.n_steps, sc.step_s, sc.start_time_s
@@ -793,6 +800,8 @@ class Master:
         k_done = 0
         times = np.zeros(n_rows)
         fmu_time = [0.0]
+        ran_on = None
+        loop_time = exchange_time = None
         try:
             self.initialize()
             # recorded columns grouped per buffer kind, gathered with one take each
@@ -823,7 +832,19 @@ class Master:
             jacobi = sc.method == "jacobi"
             bar = _progress_bar(n_steps, progress)
             bar_every = max(1, n_steps // 200)
-            for k in range(n_steps):
+            loop_started = _time.perf_counter()
+            # -- native engine hook: the compiled kernel runs this loop (orchestrator.native);
+            #    the Python loop below then has no steps left.
+            ran_on = native.engine_for(self.system, engine)
+            if ran_on == "native":
+                stepper = native.NativeStepper(self, order, times, groups, row, timing)
+                try:
+                    stepper.run(bar)
+                finally:
+                    row, k_done, fmu_time[0] = stepper.row, stepper.k_done, stepper.fmu_step_time_s
+                    exchange_time = stepper.fmu_exchange_time_s if timing else None
+            # -- end of the native engine hook
+            for k in range(k_done, n_steps):
                 t = t0 + k * h
                 if jacobi:
                     for m, advance, _ in plan:
@@ -852,6 +873,7 @@ class Master:
                     bar.update(bar_every)
             if bar is not None:
                 bar.close()
+            loop_time = _time.perf_counter() - loop_started
         except SimulationError as e:
             error = str(e)
             log.error("run stopped: %s", error)
@@ -872,7 +894,8 @@ class Master:
         ordered = {v.ref: columns[v.ref] for v, _, _ in self.record_cols if v.ref in columns}
         return RunData(time_s=times[:row], columns=ordered, complete=error is None, error=error,
                        wall_time_s=_time.perf_counter() - wall0, steps_done=k_done,
-                       fmu_step_time_s=fmu_time[0] if timing else None, units=units, descriptions=descriptions)
+                       fmu_step_time_s=fmu_time[0] if timing else None, units=units, descriptions=descriptions,
+                       engine=ran_on, loop_time_s=loop_time, fmu_exchange_time_s=exchange_time)
 
 
 def _progress_bar(n_steps: int, enabled: bool, min_steps: int = 20000):

@@ -1,0 +1,193 @@
+"""The native engine (the compiled stepping kernel, orchestrator.native) against the
+reference Python engine: the same system stepped by both gives identical results, bit
+for bit, for every shipped scenario under Jacobi and Gauss-Seidel, for the FMI 3.0
+builds of the FMUs, for multi-rate stepping (with a truncated last step), and when a
+run stops (an FMU error, a NaN), where both name the same component, call and time
+and keep the same rows."""
+from __future__ import annotations
+
+import copy
+import json
+import logging
+
+import numpy as np
+import pytest
+
+from orchestrator import fmu_path, native
+from orchestrator.api import prepare
+from orchestrator.master import Master, RunData
+from orchestrator.scenario import builtin_scenarios
+
+ALGORITHMS = ("jacobi", "gauss-seidel")
+
+
+def scenario_doc(name: str) -> dict:
+    return json.loads(builtin_scenarios()[name].read_text())
+
+
+def run_engine(scenario, engine: str, **options) -> RunData:
+    """One run of a scenario (name or document) on one engine."""
+    system = prepare(copy.deepcopy(scenario) if isinstance(scenario, dict) else scenario, **options)
+    return Master(system).run(engine=engine)
+
+
+def run_both(scenario, **options) -> tuple[RunData, RunData]:
+    python = run_engine(scenario, "python", **options)
+    compiled = run_engine(scenario, "native", **options)
+    assert python.engine == "python"
+    assert compiled.engine == "native", "the native engine fell back to Python"
+    return python, compiled
+
+
+def assert_identical(python: RunData, compiled: RunData) -> None:
+    """Same steps, same rows, and every recorded column the same bytes (so -0.0 vs 0.0
+    or a last-bit difference fails too)."""
+    assert compiled.complete == python.complete
+    assert compiled.error == python.error
+    assert compiled.steps_done == python.steps_done
+    assert compiled.time_s.tobytes() == python.time_s.tobytes()
+    assert list(compiled.columns) == list(python.columns)
+    for name, column in python.columns.items():
+        other = compiled.columns[name]
+        assert other.dtype == column.dtype, name
+        assert np.array_equal(other, column), f"{name}: first difference at row {np.flatnonzero(other != column)[:1]}"
+        assert other.tobytes() == column.tobytes(), name
+
+
+# -- the shipped scenarios, both algorithms, in full ----------------------------------
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+@pytest.mark.parametrize("scenario", ["paper1", "paper2", "realistic1"])
+def test_shipped_scenario_identical_on_both_engines(scenario, algorithm):
+    python, compiled = run_both(scenario, algorithm=algorithm)
+    assert python.complete, python.error
+    assert python.steps_done == prepare(scenario).scenario.n_steps
+    assert_identical(python, compiled)
+
+
+# -- FMI 3.0 ------------------------------------------------------------------------------
+
+def fmi3_paper1(stop_time_s: float) -> dict:
+    """Paper scenario 1 with every component's FMI 3.0 build, recording a few
+    variables that are not outputs (read only on record steps)."""
+    doc = scenario_doc("paper1")
+    for comp in doc["components"].values():
+        comp["fmu"] = str(fmu_path(comp["fmu"], fmi_version=3))
+    doc["stop_time_s"] = stop_time_s
+    doc["recording"] = {"variables": ["vehicle.v", "vehicle.slip", "vehicle.der_v", "vehicle.n",
+                                      "supply.contactor_closed", "supply.v_dc", "motor_1.i_a",
+                                      "motor_1.braking", "motor_1.reversal_phase", "motor_2.x_current",
+                                      "controller.torque_ref", "controller.holding"],
+                        "decimation": 7}
+    return doc
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_fmi3_builds_identical_on_both_engines(algorithm):
+    python, compiled = run_both(fmi3_paper1(20.0), algorithm=algorithm)
+    assert python.complete, python.error
+    # Boolean, Integer and extra (non-output) columns took part
+    assert {"supply.contactor_closed", "motor_1.reversal_phase", "vehicle.der_v", "vehicle.n"} <= set(python.columns)
+    assert python.columns["supply.contactor_closed"].max() == 1  # the contactor closed during the run
+    assert_identical(python, compiled)
+
+
+# -- multi-rate -------------------------------------------------------------------------
+
+def multi_rate_paper1() -> dict:
+    """Motors every 2, controller every 5 base steps, over 10003 steps: the last step
+    of each is shorter than its multiple, and the last row is off the decimation grid."""
+    doc = scenario_doc("paper1")
+    doc["components"]["motor_1"]["step_multiple"] = 2
+    doc["components"]["motor_2"]["step_multiple"] = 2
+    doc["components"]["controller"]["step_multiple"] = 5
+    doc["stop_time_s"] = 10.003
+    doc["recording"] = {"variables": "outputs", "decimation": 20}
+    return doc
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_multi_rate_identical_on_both_engines(algorithm):
+    doc = multi_rate_paper1()
+    python, compiled = run_both(doc, algorithm=algorithm)
+    assert python.complete, python.error
+    assert python.steps_done == 10003 and python.time_s[-1] == pytest.approx(10.003)
+    assert_identical(python, compiled)
+
+
+# -- a run that stops inside a chunk ------------------------------------------------------
+
+def coasting(signals: dict, fmi_version: int = 2, stop: float = 2.0) -> dict:
+    return {
+        "start_time_s": 0.0, "stop_time_s": stop,
+        "components": {"vehicle": {"fmu": str(fmu_path("VehicleDynamics", fmi_version)),
+                                   "start_values": {"v": 5.0, "omega_w": 14.7}}},
+        "signals": signals,
+        "algorithm": {"step_s": 0.001},
+        "recording": {"decimation": 10},
+    }
+
+
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_fmu_error_reported_alike_by_both_engines(fmi_version):
+    """A curve radius the FMU rejects (20 m), fed by a signal from t = 0.7 s: the run
+    stops in the middle of the kernel's first chunk; both engines name the component,
+    the call, the time and the FMU's message alike and keep the same rows."""
+    doc = coasting({"curve": {"type": "time_table", "interpolation": "step", "time_s": [0, 0.7],
+                              "values": [0, 20], "to": ["vehicle.curve_radius"]}}, fmi_version)
+    python, compiled = run_both(doc)
+    assert not python.complete
+    assert python.error.startswith("vehicle: ") and "t = 0.7 s" in python.error and "curve_radius" in python.error
+    assert python.steps_done == 700
+    assert_identical(python, compiled)
+
+
+def test_nan_reported_alike_by_both_engines():
+    doc = coasting({"torque": {"type": "time_table", "time_s": [0, 0.5], "values": [0.0, float("nan")],
+                               "interpolation": "step", "to": ["vehicle.torque_1"]}})
+    python, compiled = run_both(doc)
+    assert not python.complete
+    assert python.error == "signal: torque at t = 0.5 s: value is nan (not finite)"
+    assert python.steps_done == 499 and python.time_s[-1] == pytest.approx(0.49)
+    assert_identical(python, compiled)
+
+
+# -- what the kernel does not step, the Python engine does -----------------------------
+
+def test_model_exchange_component_falls_back_to_python(caplog):
+    doc = scenario_doc("paper2")
+    doc["components"]["vehicle"]["interface"] = "model-exchange"
+    doc["components"]["vehicle"]["solver_step_s"] = 2.5e-4
+    doc["stop_time_s"] = 0.2
+    with caplog.at_level(logging.INFO, logger="orchestrator.native"):
+        data = run_engine(doc, "native")
+    assert data.complete, data.error
+    assert data.engine == "python"
+    lines = [r.getMessage() for r in caplog.records if r.name == "orchestrator.native"]
+    assert len(lines) == 1 and "vehicle" in lines[0] and "Model Exchange" in lines[0]
+
+
+def test_unknown_engine_is_a_clear_error():
+    with pytest.raises(ValueError, match="engine must be 'native' or 'python'"):
+        native.engine_for(prepare("paper2"), "fortran")
+
+
+def test_cli_engine_option(tmp_path):
+    from orchestrator.cli import main
+    for engine in ("python", "native"):
+        out = tmp_path / engine
+        assert main(["run", "paper2", "--stop", "0.5", "--out", str(out), "--quiet", "--no-plots",
+                     "--engine", engine]) == 0
+        assert json.loads((out / "summary.json").read_text())["engine"] == engine
+    a = (tmp_path / "python" / "results.csv").read_text()
+    b = (tmp_path / "native" / "results.csv").read_text()
+    assert a == b
+
+
+def test_native_timing_measures_do_step():
+    """With timing, the kernel's doStep time is a positive part of the loop's time."""
+    system = prepare("paper2", stop_time_s=2.0)
+    data = Master(system).run(engine="native", timing=True)
+    assert data.engine == "native" and data.complete
+    assert 0.0 < data.fmu_step_time_s < data.loop_time_s
+    assert 0.0 < data.fmu_exchange_time_s < data.loop_time_s - data.fmu_step_time_s
