@@ -1,0 +1,302 @@
+"""Side by side: the same system stepped by different masters (not a timed test).
+
+Paper scenario 1 (supply, two motor groups, vehicle, controller; Jacobi), over a stated
+horizon, at base communication steps of 1e-3 s and 1e-4 s, stepped by
+
+* ``native``      our master with the compiled stepping kernel (orchestrator.native),
+* ``python``      our master's reference Python loop,
+* ``libcosim``    libcosim (libcosimpy) on the SSP of the scenario (orchestrator.export_ssp;
+                  its signals become a SignalSource FMU, so libcosim steps six FMUs),
+* ``container``   the fmucontainer (fmu-manipulation-toolbox) of the same FMUs, its
+                  internal step the exchange step, stepped by fmpy.simulate_fmu at that step,
+* ``doStep``      the time inside the FMUs' doStep alone (from a timed native run), so
+                  that ``native - doStep`` is our master's own overhead per macro step.
+
+Each measurement runs in a fresh process and times the stepping only (not loading or
+initialization: for libcosim and ours the loop itself; for fmpy's simulate_fmu the
+difference between the horizon and a 1 s run). Contenders alternate, each repeated
+``--repeat`` times; the table shows the median.
+
+    python benchmarks/compare_masters.py --out results/bench             # 60 s horizon
+    python benchmarks/compare_masters.py --stop 270 --contenders native,doStep
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+SCENARIO = "paper1"
+ALGORITHM = "jacobi"
+CONTENDERS = ("native", "python", "libcosim", "container", "doStep")
+#: a master, as opposed to the doStep-only figure
+MASTERS = ("native", "python", "libcosim", "container")
+#: the short run subtracted from simulate_fmu's wall time (its loading and setup)
+SETUP_RUN_S = 1.0
+
+
+# ---------------------------------------------------------------------------------
+# workers: each runs in its own process and prints one JSON line
+
+
+def work_ours(engine: str, step_s: float, stop_s: float, timing: bool) -> dict:
+    from orchestrator.api import prepare
+    from orchestrator.master import Master
+
+    system = prepare(SCENARIO, algorithm=ALGORITHM, step_s=step_s, stop_time_s=stop_s)
+    data = Master(system).run(engine=engine, timing=timing)
+    if not data.complete:
+        raise RuntimeError(data.error)
+    if data.engine != engine:
+        raise RuntimeError(f"asked for the {engine} engine, ran on {data.engine}")
+    return {"steps": data.steps_done, "loop_s": data.loop_time_s,
+            "do_step_s": data.fmu_step_time_s, "exchange_s": data.fmu_exchange_time_s}
+
+
+def work_libcosim(ssp: str, step_s: float, stop_s: float, decimation: int) -> dict:
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+    from orchestrator.ssp import load_ssp
+
+    log_output_level(CosimLogLevel.ERROR)
+    ex = CosimExecution.from_ssp_file(ssp, step_size=int(round(step_s * 1e9)))
+    index = {s.name.decode(): s.index for s in ex.slave_infos()}
+    refs = {name: {v.name.decode(): v.reference for v in ex.slave_variables(i)} for name, i in index.items()}
+    # libcosim does not apply the SSP's bindings to outputs (the field currents' start
+    # values): the same start values through its initial-value API
+    for comp, entry in load_ssp(ssp, signal_sources="fmu")["components"].items():
+        for name, value in entry.get("start_values", {}).items():
+            ref = refs[comp][name]
+            if isinstance(value, bool):
+                ex.boolean_initial_value(index[comp], ref, value)
+            elif isinstance(value, int):
+                ex.integer_initial_value(index[comp], ref, value)
+            else:
+                ex.real_initial_value(index[comp], ref, float(value))
+    n_steps = int(round(stop_s / step_s))
+    ex.step(1)  # initialization happens on the first step: not timed
+    done = 1
+    started = time.perf_counter()
+    while done < n_steps:
+        k = min(decimation, n_steps - done)
+        if not ex.step(k):
+            raise RuntimeError(f"libcosim step failed at step {done}")
+        done += k
+    return {"steps": n_steps - 1, "loop_s": time.perf_counter() - started}
+
+
+def work_container(container: str, step_s: float, stop_s: float, decimation: int) -> dict:
+    import fmpy
+
+    sys.path.insert(0, str(REPO / "tests"))
+    from test_interop_container import P1_OUTPUTS, _log_message, p1_inputs
+
+    def wall(stop: float) -> float:
+        inputs = p1_inputs(Path(container), stop)
+        started = time.perf_counter()
+        fmpy.simulate_fmu(container, start_time=0.0, stop_time=stop, step_size=step_s,
+                          output_interval=decimation * step_s, input=inputs, output=P1_OUTPUTS,
+                          logger=_log_message)
+        return time.perf_counter() - started
+
+    setup = wall(SETUP_RUN_S)
+    full = wall(stop_s)
+    return {"steps": int(round((stop_s - SETUP_RUN_S) / step_s)), "loop_s": full - setup}
+
+
+def worker(kind: str, args: dict) -> dict:
+    if kind in ("native", "python"):
+        return work_ours(kind, args["step_s"], args["stop_s"], timing=False)
+    if kind == "doStep":
+        return work_ours("native", args["step_s"], args["stop_s"], timing=True)
+    if kind == "libcosim":
+        return work_libcosim(args["ssp"], args["step_s"], args["stop_s"], args["decimation"])
+    if kind == "container":
+        return work_container(args["container"], args["step_s"], args["stop_s"], args["decimation"])
+    raise ValueError(kind)
+
+
+# ---------------------------------------------------------------------------------
+# preparing the other masters' inputs
+
+
+def build_inputs(folder: Path, steps: list[float], stop_s: float) -> dict:
+    """The SSP (one per step: libcosim takes the step from the caller) and the
+    fmucontainer (its internal step is the exchange step) of paper scenario 1."""
+    import shutil
+
+    from orchestrator import export_ssp
+    from orchestrator.api import prepare
+    from orchestrator.fmus import fmu_path
+
+    sys.path.insert(0, str(REPO / "tests"))
+    from test_interop_container import PAPER1, build_container, p1_description
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for m in sorted({c["fmu"] for c in PAPER1["components"].values()}):
+        shutil.copy(fmu_path(m), folder / f"{m}.fmu")
+    order = prepare(SCENARIO, algorithm="gauss-seidel").order
+    out = {}
+    for step in steps:
+        tag = f"{step:.0e}".replace("-", "m")
+        ssp = export_ssp(SCENARIO, folder / f"paper1_{tag}.ssp", algorithm=ALGORITHM, step_s=step, stop_time_s=stop_s)
+        name = f"Paper1Container_{tag}.fmu"
+        description = p1_description(name, sequential=False, order=order)  # parallel: Jacobi
+        description["step_size"] = step
+        container, _log = build_container(folder, name, sequential=False, description=description)
+        out[step] = {"ssp": str(ssp), "container": str(container)}
+    return out
+
+
+# ---------------------------------------------------------------------------------
+# the comparison
+
+
+def measure(kind: str, args: dict) -> dict:
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.run([sys.executable, __file__, "--worker", kind, json.dumps(args)],
+                          capture_output=True, text=True, env=env, cwd=REPO)
+    lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
+    if proc.returncode != 0 or not lines:
+        raise RuntimeError(f"{kind} at {args['step_s']} s failed:\n{proc.stderr[-3000:]}")
+    return json.loads(lines[-1])
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return (f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
+            f"Python {platform.python_version()}, load average {load:.2f} at start")
+
+
+def us_per_step(sample: dict, kind: str) -> float:
+    seconds = sample["do_step_s"] if kind == "doStep" else sample["loop_s"]
+    return 1e6 * seconds / sample["steps"]
+
+
+def run_comparison(steps: list[float], stop_s: float, repeat: int, contenders: list[str], folder: Path) -> dict:
+    from orchestrator.api import prepare
+
+    decimation = prepare(SCENARIO).scenario.decimation
+    need_others = any(c in ("libcosim", "container") for c in contenders)
+    inputs = build_inputs(folder, steps, stop_s) if need_others else {s: {} for s in steps}
+    samples = {(kind, step): [] for kind in contenders for step in steps}
+    exchange = {step: [] for step in steps}
+    for r in range(repeat):
+        for step in steps:
+            for kind in contenders:  # alternating: one of each, then again
+                args = {"step_s": step, "stop_s": stop_s, "decimation": decimation, **inputs[step]}
+                sample = measure(kind, args)
+                samples[kind, step].append(us_per_step(sample, kind))
+                if kind == "doStep":
+                    exchange[step].append(1e6 * sample["exchange_s"] / sample["steps"])
+                print(f"  run {r + 1}/{repeat}  {step:.0e} s  {kind:<10} {samples[kind, step][-1]:8.2f} us/step",
+                      flush=True)
+    medians = {key: statistics.median(v) for key, v in samples.items()}
+    return {"medians": medians, "samples": samples,
+            "exchange": {s: statistics.median(v) for s, v in exchange.items() if v}}
+
+
+def print_table(result: dict, steps: list[float], contenders: list[str], stop_s: float) -> str:
+    med = result["medians"]
+    lines = []
+    head = f"| contender | " + " | ".join(f"{s:.0e} s: us/step | real-time factor | ratio to fastest" for s in steps) + " |"
+    lines.append(head)
+    lines.append("|---|" + "---|---|---|" * len(steps))
+    fastest = {s: min(med[k, s] for k in contenders if k in MASTERS) if any(k in MASTERS for k in contenders)
+               else None for s in steps}
+    for kind in contenders:
+        cells = []
+        for s in steps:
+            us = med[kind, s]
+            rtf = 1e6 * s / us
+            ratio = f"{us / fastest[s]:.2f}" if fastest[s] else "-"
+            cells.append(f"{us:.2f} | {rtf:.1f} | {ratio}")
+        lines.append(f"| {kind} | " + " | ".join(cells) + " |")
+    text = "\n".join(lines)
+    if "native" in contenders and "doStep" in contenders:
+        for s in steps:
+            overhead = med["native", s] - med["doStep", s]
+            exch = result["exchange"].get(s)
+            text += (f"\nat {s:.0e} s: master overhead (native - doStep) {overhead:.2f} us per macro step"
+                     + (f", of which {exch:.2f} us inside the FMUs' set/get functions, "
+                        f"{overhead - exch:.2f} us the kernel itself" if exch is not None else ""))
+    return text
+
+
+def plot(result: dict, steps: list[float], contenders: list[str], out: Path, title: str) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    med = result["medians"]
+    fig, axes = plt.subplots(1, len(steps), figsize=(5.5 * len(steps), 3.6), squeeze=False)
+    for ax, s in zip(axes[0], steps):
+        values = [med[k, s] for k in contenders]
+        bars = ax.barh(contenders, values, color=["tab:green" if k == "native" else
+                                                  "tab:gray" if k == "doStep" else "tab:blue" for k in contenders])
+        ax.invert_yaxis()
+        ax.set_xlabel("us per macro step (median)")
+        ax.set_title(f"step {s:.0e} s")
+        for bar, v in zip(bars, values):
+            ax.text(bar.get_width(), bar.get_y() + bar.get_height() / 2, f" {v:.1f}", va="center", fontsize=8)
+        ax.set_xlim(0, max(values) * 1.18)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    path = out / "compare_masters.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--stop", type=float, default=60.0, help="horizon [s] (default 60)")
+    p.add_argument("--steps", default="1e-3,1e-4", help="comma-separated base steps [s]")
+    p.add_argument("--repeat", type=int, default=3, help="runs of each contender (median taken)")
+    p.add_argument("--contenders", default=",".join(CONTENDERS), help=f"subset of {','.join(CONTENDERS)}")
+    p.add_argument("--out", default="results/compare_masters", help="folder for the chart, table and inputs")
+    p.add_argument("--worker", nargs=2, metavar=("KIND", "JSON"), help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.worker:
+        print(json.dumps(worker(args.worker[0], json.loads(args.worker[1]))))
+        return 0
+    steps = [float(s) for s in args.steps.split(",")]
+    contenders = [c for c in args.contenders.split(",") if c]
+    unknown = sorted(set(contenders) - set(CONTENDERS))
+    if unknown:
+        p.error(f"unknown contender(s) {', '.join(unknown)}; choose from {', '.join(CONTENDERS)}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    where = machine()
+    title = f"{SCENARIO}, {ALGORITHM}, {args.stop:g} s horizon, median of {args.repeat}; {where}"
+    print(title)
+    result = run_comparison(steps, args.stop, args.repeat, contenders, out / "inputs")
+    table = print_table(result, steps, contenders, args.stop)
+    print()
+    print(table)
+    (out / "compare_masters.md").write_text(title + "\n\n" + table + "\n")
+    (out / "compare_masters.json").write_text(json.dumps(
+        {"title": title, "samples_us_per_step": {f"{k} {s:g}": v for (k, s), v in result["samples"].items()}},
+        indent=1))
+    print(f"\nchart: {plot(result, steps, contenders, out, title)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
