@@ -14,8 +14,10 @@ horizon, at base communication steps of 1e-3 s and 1e-4 s, stepped by
 
 Each measurement runs in a fresh process and times the stepping only (not loading or
 initialization: for libcosim and ours the loop itself; for fmpy's simulate_fmu the
-difference between the horizon and a 1 s run). Contenders alternate, each repeated
-``--repeat`` times; the table shows the median.
+difference between the horizon and a 20-step run), on two clocks: the process's CPU
+time (all its threads), which a machine shared with other work disturbs least, and the
+wall time. Contenders alternate, each repeated ``--repeat`` times; the tables show the
+median.
 
     python benchmarks/compare_masters.py --out results/bench             # 60 s horizon
     python benchmarks/compare_masters.py --stop 270 --contenders native,doStep
@@ -38,8 +40,8 @@ ALGORITHM = "jacobi"
 CONTENDERS = ("native", "python", "libcosim", "container", "doStep")
 #: a master, as opposed to the doStep-only figure
 MASTERS = ("native", "python", "libcosim", "container")
-#: the short run subtracted from simulate_fmu's wall time (its loading and setup)
-SETUP_RUN_S = 1.0
+#: steps of the short run whose time is subtracted from simulate_fmu's (its loading and setup)
+SETUP_STEPS = 20
 
 
 # ---------------------------------------------------------------------------------
@@ -56,8 +58,11 @@ def work_ours(engine: str, step_s: float, stop_s: float, timing: bool) -> dict:
         raise RuntimeError(data.error)
     if data.engine != engine:
         raise RuntimeError(f"asked for the {engine} engine, ran on {data.engine}")
-    return {"steps": data.steps_done, "loop_s": data.loop_time_s,
-            "do_step_s": data.fmu_step_time_s, "exchange_s": data.fmu_exchange_time_s}
+    sample = {"steps": data.steps_done, "wall_s": data.loop_time_s, "cpu_s": data.loop_cpu_time_s}
+    if timing:
+        parts = data.timing_breakdown_s
+        sample.update(do_step_s=parts["doStep"], exchange_s=parts["set/get"], clock_s=parts["clock"])
+    return sample
 
 
 def work_libcosim(ssp: str, step_s: float, stop_s: float, decimation: int) -> dict:
@@ -84,13 +89,13 @@ def work_libcosim(ssp: str, step_s: float, stop_s: float, decimation: int) -> di
     n_steps = int(round(stop_s / step_s))
     ex.step(1)  # initialization happens on the first step: not timed
     done = 1
-    started = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     while done < n_steps:
         k = min(decimation, n_steps - done)
         if not ex.step(k):
             raise RuntimeError(f"libcosim step failed at step {done}")
         done += k
-    return {"steps": n_steps - 1, "loop_s": time.perf_counter() - started}
+    return {"steps": n_steps - 1, "wall_s": time.perf_counter() - wall0, "cpu_s": time.process_time() - cpu0}
 
 
 def work_container(container: str, step_s: float, stop_s: float, decimation: int) -> dict:
@@ -99,17 +104,19 @@ def work_container(container: str, step_s: float, stop_s: float, decimation: int
     sys.path.insert(0, str(REPO / "tests"))
     from test_interop_container import P1_OUTPUTS, _log_message, p1_inputs
 
-    def wall(stop: float) -> float:
+    def clocks(stop: float) -> tuple[float, float]:
         inputs = p1_inputs(Path(container), stop)
-        started = time.perf_counter()
+        wall0, cpu0 = time.perf_counter(), time.process_time()
         fmpy.simulate_fmu(container, start_time=0.0, stop_time=stop, step_size=step_s,
                           output_interval=decimation * step_s, input=inputs, output=P1_OUTPUTS,
                           logger=_log_message)
-        return time.perf_counter() - started
+        return time.perf_counter() - wall0, time.process_time() - cpu0
 
-    setup = wall(SETUP_RUN_S)
-    full = wall(stop_s)
-    return {"steps": int(round((stop_s - SETUP_RUN_S) / step_s)), "loop_s": full - setup}
+    short = SETUP_STEPS * step_s
+    clocks(short)  # warm-up: the first load pays for imports and unzipping
+    setup_wall, setup_cpu = clocks(short)
+    wall, cpu = clocks(stop_s)
+    return {"steps": int(round(stop_s / step_s)) - SETUP_STEPS, "wall_s": wall - setup_wall, "cpu_s": cpu - setup_cpu}
 
 
 def worker(kind: str, args: dict) -> dict:
@@ -161,7 +168,9 @@ def build_inputs(folder: Path, steps: list[float], stop_s: float) -> dict:
 
 
 def measure(kind: str, args: dict) -> dict:
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    # one thread for numpy's BLAS: its idle threads would otherwise count as CPU time
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
+               OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     proc = subprocess.run([sys.executable, __file__, "--worker", kind, json.dumps(args)],
                           capture_output=True, text=True, env=env, cwd=REPO)
     lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
@@ -184,9 +193,28 @@ def machine() -> str:
             f"Python {platform.python_version()}, load average {load:.2f} at start")
 
 
-def us_per_step(sample: dict, kind: str) -> float:
-    seconds = sample["do_step_s"] if kind == "doStep" else sample["loop_s"]
+CLOCKS = ("cpu", "wall")
+
+
+def us_per_step(sample: dict, kind: str, clock: str) -> float:
+    """Microseconds per macro step on one clock. doStep: the share of the timed run's
+    wall time spent inside doStep, applied to that run's time on the clock (CPU time
+    cannot be read around each call without disturbing it)."""
+    seconds = sample[f"{clock}_s"]
+    if kind == "doStep":
+        seconds *= sample["do_step_s"] / sample["wall_s"]
     return 1e6 * seconds / sample["steps"]
+
+
+def overhead_us_per_step(sample: dict, clock: str) -> dict[str, float]:
+    """The master's overhead in one timed native run: the loop's time outside doStep,
+    split into the FMUs' set/get functions and the kernel itself (what is left after
+    doStep, set/get and the timing's own clock reads). From one run, so that no
+    run-to-run noise enters the difference; shares of wall time applied to the clock."""
+    scale = 1e6 * sample[f"{clock}_s"] / sample["wall_s"] / sample["steps"]
+    kernel = sample["wall_s"] - sample["do_step_s"] - sample["exchange_s"] - sample["clock_s"]
+    return {"set/get": sample["exchange_s"] * scale, "kernel": kernel * scale,
+            "overhead": (sample["exchange_s"] + kernel) * scale}
 
 
 def run_comparison(steps: list[float], stop_s: float, repeat: int, contenders: list[str], folder: Path) -> dict:
@@ -196,47 +224,45 @@ def run_comparison(steps: list[float], stop_s: float, repeat: int, contenders: l
     need_others = any(c in ("libcosim", "container") for c in contenders)
     inputs = build_inputs(folder, steps, stop_s) if need_others else {s: {} for s in steps}
     samples = {(kind, step): [] for kind in contenders for step in steps}
-    exchange = {step: [] for step in steps}
     for r in range(repeat):
         for step in steps:
             for kind in contenders:  # alternating: one of each, then again
                 args = {"step_s": step, "stop_s": stop_s, "decimation": decimation, **inputs[step]}
                 sample = measure(kind, args)
-                samples[kind, step].append(us_per_step(sample, kind))
-                if kind == "doStep":
-                    exchange[step].append(1e6 * sample["exchange_s"] / sample["steps"])
-                print(f"  run {r + 1}/{repeat}  {step:.0e} s  {kind:<10} {samples[kind, step][-1]:8.2f} us/step",
-                      flush=True)
-    medians = {key: statistics.median(v) for key, v in samples.items()}
-    return {"medians": medians, "samples": samples,
-            "exchange": {s: statistics.median(v) for s, v in exchange.items() if v}}
+                samples[kind, step].append(sample)
+                print(f"  run {r + 1}/{repeat}  {step:.0e} s  {kind:<10} "
+                      f"{us_per_step(sample, kind, 'cpu'):8.2f} us/step CPU, "
+                      f"{us_per_step(sample, kind, 'wall'):8.2f} us/step wall", flush=True)
+    medians = {(clock, kind, step): statistics.median(us_per_step(x, kind, clock) for x in v)
+               for (kind, step), v in samples.items() for clock in CLOCKS}
+    overhead = {(clock, step, part): statistics.median(overhead_us_per_step(x, clock)[part]
+                                                       for x in samples["doStep", step])
+                for step in steps for clock in CLOCKS for part in ("set/get", "kernel", "overhead")
+                if ("doStep", step) in samples}
+    return {"medians": medians, "samples": samples, "overhead": overhead}
 
 
-def print_table(result: dict, steps: list[float], contenders: list[str], stop_s: float) -> str:
+def format_table(result: dict, steps: list[float], contenders: list[str], clock: str) -> str:
     med = result["medians"]
-    lines = []
-    head = f"| contender | " + " | ".join(f"{s:.0e} s: us/step | real-time factor | ratio to fastest" for s in steps) + " |"
-    lines.append(head)
-    lines.append("|---|" + "---|---|---|" * len(steps))
-    fastest = {s: min(med[k, s] for k in contenders if k in MASTERS) if any(k in MASTERS for k in contenders)
-               else None for s in steps}
+    lines = ["| contender | " + " | ".join(f"{s:.0e} s: us/step | real-time factor | ratio to fastest"
+                                          for s in steps) + " |",
+             "|---|" + "---|---|---|" * len(steps)]
+    masters = [k for k in contenders if k in MASTERS]
+    fastest = {s: min(med[clock, k, s] for k in masters) if masters else None for s in steps}
     for kind in contenders:
         cells = []
         for s in steps:
-            us = med[kind, s]
-            rtf = 1e6 * s / us
+            us = med[clock, kind, s]
             ratio = f"{us / fastest[s]:.2f}" if fastest[s] else "-"
-            cells.append(f"{us:.2f} | {rtf:.1f} | {ratio}")
+            cells.append(f"{us:.2f} | {1e6 * s / us:.1f} | {ratio}")
         lines.append(f"| {kind} | " + " | ".join(cells) + " |")
-    text = "\n".join(lines)
-    if "native" in contenders and "doStep" in contenders:
+    if "doStep" in contenders:
         for s in steps:
-            overhead = med["native", s] - med["doStep", s]
-            exch = result["exchange"].get(s)
-            text += (f"\nat {s:.0e} s: master overhead (native - doStep) {overhead:.2f} us per macro step"
-                     + (f", of which {exch:.2f} us inside the FMUs' set/get functions, "
-                        f"{overhead - exch:.2f} us the kernel itself" if exch is not None else ""))
-    return text
+            o = {part: result["overhead"][clock, s, part] for part in ("set/get", "kernel", "overhead")}
+            lines.append(f"\nat {s:.0e} s: master overhead (timed native run: loop - doStep) {o['overhead']:.2f} us "
+                         f"per macro step = {o['set/get']:.2f} us inside the FMUs' set/get functions "
+                         f"+ {o['kernel']:.2f} us in the kernel itself")
+    return "\n".join(lines)
 
 
 def plot(result: dict, steps: list[float], contenders: list[str], out: Path, title: str) -> Path:
@@ -244,14 +270,14 @@ def plot(result: dict, steps: list[float], contenders: list[str], out: Path, tit
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    med = result["medians"]
+    med = {(k, s): v for (clock, k, s), v in result["medians"].items() if clock == "cpu"}
     fig, axes = plt.subplots(1, len(steps), figsize=(5.5 * len(steps), 3.6), squeeze=False)
     for ax, s in zip(axes[0], steps):
         values = [med[k, s] for k in contenders]
         bars = ax.barh(contenders, values, color=["tab:green" if k == "native" else
                                                   "tab:gray" if k == "doStep" else "tab:blue" for k in contenders])
         ax.invert_yaxis()
-        ax.set_xlabel("us per macro step (median)")
+        ax.set_xlabel("us per macro step (CPU time, median)")
         ax.set_title(f"step {s:.0e} s")
         for bar, v in zip(bars, values):
             ax.text(bar.get_width(), bar.get_y() + bar.get_height() / 2, f" {v:.1f}", va="center", fontsize=8)
@@ -287,14 +313,16 @@ def main(argv: list[str] | None = None) -> int:
     title = f"{SCENARIO}, {ALGORITHM}, {args.stop:g} s horizon, median of {args.repeat}; {where}"
     print(title)
     result = run_comparison(steps, args.stop, args.repeat, contenders, out / "inputs")
-    table = print_table(result, steps, contenders, args.stop)
+    text = title + "\n\n"
+    for clock, what in (("cpu", "CPU time of the stepping (the process's, all threads)"),
+                        ("wall", "wall time of the stepping")):
+        text += f"{what}:\n\n{format_table(result, steps, contenders, clock)}\n\n"
     print()
-    print(table)
-    (out / "compare_masters.md").write_text(title + "\n\n" + table + "\n")
+    print(text)
+    (out / "compare_masters.md").write_text(text)
     (out / "compare_masters.json").write_text(json.dumps(
-        {"title": title, "samples_us_per_step": {f"{k} {s:g}": v for (k, s), v in result["samples"].items()}},
-        indent=1))
-    print(f"\nchart: {plot(result, steps, contenders, out, title)}")
+        {"title": title, "samples": {f"{k} {s:g}": v for (k, s), v in result["samples"].items()}}, indent=1))
+    print(f"chart: {plot(result, steps, contenders, out, title)}")
     return 0
 
 

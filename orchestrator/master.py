@@ -620,7 +620,9 @@ class RunData:
     descriptions: dict[str, str] = field(default_factory=dict)
     engine: str | None = None  # "native" or "python": the engine that stepped (None: did not get to step)
     loop_time_s: float | None = None  # wall time of the macro-step loop alone (complete runs)
-    fmu_exchange_time_s: float | None = None  # inside the FMUs' set/get (native engine, timing)
+    loop_cpu_time_s: float | None = None  # CPU time of the process over that loop
+    #: native engine with timing: seconds inside doStep, inside the FMUs' set/get, and in the clock reads
+    timing_breakdown_s: dict[str, float] | None = None
 
 
 class Master:
@@ -801,7 +803,7 @@ class Master:
         times = np.zeros(n_rows)
         fmu_time = [0.0]
         ran_on = None
-        loop_time = exchange_time = None
+        loop_time = loop_cpu = breakdown = None
         try:
             self.initialize()
             # recorded columns grouped per buffer kind, gathered with one take each
@@ -832,17 +834,17 @@ class Master:
             jacobi = sc.method == "jacobi"
             bar = _progress_bar(n_steps, progress)
             bar_every = max(1, n_steps // 200)
-            loop_started = _time.perf_counter()
             # -- native engine hook: the compiled kernel runs this loop (orchestrator.native);
             #    the Python loop below then has no steps left.
             ran_on = native.engine_for(self.system, engine)
-            if ran_on == "native":
-                stepper = native.NativeStepper(self, order, times, groups, row, timing)
+            stepper = native.NativeStepper(self, order, times, groups, row, timing) if ran_on == "native" else None
+            loop_started, loop_cpu_started = _time.perf_counter(), _time.process_time()
+            if stepper is not None:
                 try:
                     stepper.run(bar)
                 finally:
                     row, k_done, fmu_time[0] = stepper.row, stepper.k_done, stepper.fmu_step_time_s
-                    exchange_time = stepper.fmu_exchange_time_s if timing else None
+                    breakdown = stepper.timing_breakdown_s() if timing else None
             # -- end of the native engine hook
             for k in range(k_done, n_steps):
                 t = t0 + k * h
@@ -873,7 +875,7 @@ class Master:
                     bar.update(bar_every)
             if bar is not None:
                 bar.close()
-            loop_time = _time.perf_counter() - loop_started
+            loop_time, loop_cpu = _time.perf_counter() - loop_started, _time.process_time() - loop_cpu_started
         except SimulationError as e:
             error = str(e)
             log.error("run stopped: %s", error)
@@ -895,7 +897,8 @@ class Master:
         return RunData(time_s=times[:row], columns=ordered, complete=error is None, error=error,
                        wall_time_s=_time.perf_counter() - wall0, steps_done=k_done,
                        fmu_step_time_s=fmu_time[0] if timing else None, units=units, descriptions=descriptions,
-                       engine=ran_on, loop_time_s=loop_time, fmu_exchange_time_s=exchange_time)
+                       engine=ran_on, loop_time_s=loop_time, loop_cpu_time_s=loop_cpu,
+                       timing_breakdown_s=breakdown)
 
 
 def _progress_bar(n_steps: int, enabled: bool, min_steps: int = 20000):

@@ -190,4 +190,7 @@ def test_native_timing_measures_do_step():
     data = Master(system).run(engine="native", timing=True)
     assert data.engine == "native" and data.complete
     assert 0.0 < data.fmu_step_time_s < data.loop_time_s
-    assert 0.0 < data.fmu_exchange_time_s < data.loop_time_s - data.fmu_step_time_s
+    parts = data.timing_breakdown_s
+    assert parts["doStep"] == data.fmu_step_time_s
+    assert parts["set/get"] > 0.0 and parts["clock"] > 0.0
+    assert sum(parts.values()) < data.loop_time_s

@@ -351,6 +351,16 @@ class NativeStepper:
         empty = self._empty_interval_s
         return sum(max(0.0, c.exchange_time_s - c.exchange_calls_timed * empty) for c in self._components)
 
+    @property
+    def clock_time_s(self) -> float:
+        """Time the timing itself took: two clock reads per timed call."""
+        calls = sum(c.do_steps_timed + c.exchange_calls_timed for c in self._components)
+        return 2.0 * calls * self._empty_interval_s
+
+    def timing_breakdown_s(self) -> dict[str, float]:
+        """Where a timed run's loop time went, apart from the kernel itself."""
+        return {"doStep": self.fmu_step_time_s, "set/get": self.fmu_exchange_time_s, "clock": self.clock_time_s}
+
     def step_times_s(self) -> dict[str, float]:
         """Time inside doStep per component (when timing)."""
         empty = self._empty_interval_s
