@@ -60,7 +60,7 @@ CHUNK_SECONDS = 0.2
 # ---------------------------------------------------------------------------------
 # the C structs (kernel.h), field for field
 
-_Kinds = 3
+_N_KINDS = 3
 
 
 class KernelBlock(Structure):
@@ -71,8 +71,8 @@ class KernelComponent(Structure):
     _fields_ = [
         ("fmi_version", c_int32), ("step_multiple", c_int32),
         ("instance", c_void_p), ("do_step", c_void_p),
-        ("set", c_void_p * _Kinds), ("get", c_void_p * _Kinds),
-        ("inputs", KernelBlock * _Kinds), ("outputs", KernelBlock * _Kinds), ("extras", KernelBlock * _Kinds),
+        ("set", c_void_p * _N_KINDS), ("get", c_void_p * _N_KINDS),
+        ("inputs", KernelBlock * _N_KINDS), ("outputs", KernelBlock * _N_KINDS), ("extras", KernelBlock * _N_KINDS),
         ("do_step_time_s", c_double), ("exchange_time_s", c_double),
         ("do_steps_timed", c_int64), ("exchange_calls_timed", c_int64),
     ]
@@ -94,7 +94,7 @@ class KernelPlan(Structure):
         ("scratch_real", POINTER(c_double)), ("scratch_int", POINTER(c_int32)), ("scratch_bool", POINTER(c_bool)),
         ("t0", c_double), ("h", c_double), ("n_steps", c_int64),
         ("decimation", c_int64), ("times", POINTER(c_double)),
-        ("n_record", c_int64 * _Kinds), ("record_slots", POINTER(c_int64) * _Kinds), ("record", c_void_p * _Kinds),
+        ("n_record", c_int64 * _N_KINDS), ("record_slots", POINTER(c_int64) * _N_KINDS), ("record", c_void_p * _N_KINDS),
         ("n_record_readers", c_int32), ("record_readers", POINTER(c_int32)),
         ("timing", c_int32),
     ]
@@ -227,11 +227,11 @@ class NativeStepper:
         self.k_done = 0
         self.row = row
         self._keep: list = []  # every array the plan points into, alive as long as the plan
-        sc = master.sc
+        scenario = master.sc
         plan = KernelPlan()
-        plan.gauss_seidel = 1 if sc.method == "gauss-seidel" else 0
-        plan.t0, plan.h, plan.n_steps = sc.start_time_s, sc.step_s, sc.n_steps
-        plan.decimation = sc.decimation
+        plan.gauss_seidel = 1 if scenario.method == "gauss-seidel" else 0
+        plan.t0, plan.h, plan.n_steps = scenario.start_time_s, scenario.step_s, scenario.n_steps
+        plan.decimation = scenario.decimation
         plan.timing = 1 if timing else 0
         self._bind_buffers(plan)
         self._bind_components(plan)
@@ -272,24 +272,24 @@ class NativeStepper:
         master = self.master
         components = (KernelComponent * len(self.order))()
         largest = 1
-        for i, (name, inst) in enumerate(zip(self.order, self.instances)):
+        for component, name, inst in zip(components, self.order, self.instances):
             version = inst.comp.fmi_major
-            c = components[i]
-            c.fmi_version = version
-            c.step_multiple = inst.comp.step_multiple
-            c.instance = inst.c
-            c.do_step = _address(inst.f["fmi2DoStep" if version == 2 else "fmi3DoStep"])
-            for j, kind in enumerate(KINDS):
+            functions = inst.f  # fmpy's ctypes functions of this instance
+            component.fmi_version = version
+            component.step_multiple = inst.comp.step_multiple
+            component.instance = inst.c
+            component.do_step = _address(functions["fmi2DoStep" if version == 2 else "fmi3DoStep"])
+            for kind_index, kind in enumerate(KINDS):
                 setter, getter = _ACCESSORS[version][kind]
-                c.set[j] = _address(inst.f[setter])
-                c.get[j] = _address(inst.f[getter])
-                vars_, src = master.in_sources[name][kind]
-                c.inputs[j] = self._block([v.vr for v in vars_], src=src)
-                first, vars_ = master.out_offsets[name][kind]
-                c.outputs[j] = self._block([v.vr for v in vars_], first=first)
-                first_extra, extra_vars = master.extra_offsets[name][kind]
-                c.extras[j] = self._block([v.vr for v in extra_vars], first=first_extra)
-                largest = max(largest, c.inputs[j].n, c.outputs[j].n, c.extras[j].n)
+                component.set[kind_index] = _address(functions[setter])
+                component.get[kind_index] = _address(functions[getter])
+                inputs, sources = master.in_sources[name][kind]
+                component.inputs[kind_index] = self._block([v.vr for v in inputs], src=sources)
+                first, outputs = master.out_offsets[name][kind]
+                component.outputs[kind_index] = self._block([v.vr for v in outputs], first=first)
+                first, extras = master.extra_offsets[name][kind]
+                component.extras[kind_index] = self._block([v.vr for v in extras], first=first)
+                largest = max(largest, len(inputs), len(outputs), len(extras))
         self._components = components
         plan.n_components = len(self.order)
         plan.components = components
@@ -306,21 +306,21 @@ class NativeStepper:
         master = self.master
         feeds = master.system.signals
         signals = (KernelSignal * max(1, len(feeds)))()
-        for s, (feed, slot) in zip(signals, zip(feeds, master.signal_slots)):
+        for signal, feed, slot in zip(signals, feeds, master.signal_slots):
             spec = feed.spec
-            s.kind = _KIND_INDEX[feed.kind]
-            s.slot = slot
-            s.position_slot = master.slots.index[feed.position.ref][1] if feed.position is not None else -1
+            signal.kind = _KIND_INDEX[feed.kind]
+            signal.slot = slot
+            signal.position_slot = master.slots.index[feed.position.ref][1] if feed.position is not None else -1
             if spec.kind == "constant":
-                s.interpolation = _INTERPOLATION["constant"]
-                s.value = float(spec.value)
-                s.n = 0
+                signal.interpolation = _INTERPOLATION["constant"]
+                signal.value = float(spec.value)
+                signal.n = 0
             else:
-                s.interpolation = _INTERPOLATION[spec.interpolation]
+                signal.interpolation = _INTERPOLATION[spec.interpolation]
                 xs = self._array([float(x) for x in spec.breakpoints], np.float64)
                 vs = self._array([float(v) for v in spec.values], np.float64)
-                s.n = len(spec.breakpoints)
-                s.xs, s.vs = _pointer(xs, c_double), _pointer(vs, c_double)
+                signal.n = len(spec.breakpoints)
+                signal.xs, signal.vs = _pointer(xs, c_double), _pointer(vs, c_double)
         self._signals = signals
         plan.n_signals = len(feeds)
         plan.signals = signals
