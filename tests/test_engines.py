@@ -7,6 +7,7 @@ and keep the same rows."""
 from __future__ import annotations
 
 import copy
+import ctypes
 import json
 import logging
 
@@ -194,3 +195,41 @@ def test_native_timing_measures_do_step():
     assert parts["doStep"] == data.fmu_step_time_s
     assert parts["set/get"] > 0.0 and parts["clock"] > 0.0
     assert sum(parts.values()) < data.loop_time_s
+
+
+def test_warning_status_inside_a_chunk_is_logged_and_the_run_goes_on(monkeypatch, caplog):
+    """An FMU whose doStep returns Warning (the vehicle's, wrapped to do so for
+    0.1 s <= t < 0.2 s, 100 steps inside one chunk): the kernel goes on, the run is
+    the same as the Python engine's, and the first KERNEL_MAX_WARNINGS warnings are
+    logged as the Python engine logs them, the rest counted in one line."""
+    do_step_type = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+    keep_alive = []
+    build_plan = native.NativeStepper.__init__
+
+    def build_plan_with_warnings(self, *args, **kwargs):
+        build_plan(self, *args, **kwargs)
+        index = self.order.index("vehicle")
+        component = self._components[index]
+        real_do_step = do_step_type(component.do_step)
+
+        def do_step(instance, t, h, no_prior_state):
+            status = real_do_step(instance, t, h, no_prior_state)
+            return 1 if 0.1 - 1e-9 <= t < 0.2 - 1e-9 else status
+        wrapped = do_step_type(do_step)
+        keep_alive.append(wrapped)
+        component.do_step = ctypes.cast(wrapped, ctypes.c_void_p).value
+
+    doc = scenario_doc("paper2")
+    doc["stop_time_s"] = 0.5
+    python = run_engine(doc, "python")
+    monkeypatch.setattr(native.NativeStepper, "__init__", build_plan_with_warnings)
+    with caplog.at_level(logging.WARNING):
+        compiled = run_engine(doc, "native")
+    assert compiled.engine == "native" and compiled.complete
+    assert_identical(python, compiled)
+    lines = [r.getMessage() for r in caplog.records if r.name == "orchestrator.fmu.vehicle"]
+    assert len(lines) == native.MAX_WARNINGS
+    assert lines[0] == "fmi2DoStep returned Warning at t = 0.1 s"
+    dropped = [r.getMessage() for r in caplog.records if r.name == "orchestrator.native"]
+    assert dropped == [f"{100 - native.MAX_WARNINGS} more Warning statuses in this stretch of the run "
+                       "were not logged one by one"]
