@@ -792,6 +792,7 @@ class Master:
         ``engine``: ``"native"`` (the compiled kernel of orchestrator.native steps the
         loop below; falls back to Python for what it cannot step) or ``"python"`` (the
         loop below, the reference engine)."""
+        native.check_engine(engine)
         sc = self.sc
         wall0 = _time.perf_counter()
         n_steps, h, t0 = sc.n_steps, sc.step_s, sc.start_time_s

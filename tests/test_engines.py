@@ -14,6 +14,7 @@ import logging
 import numpy as np
 import pytest
 
+import orchestrator
 from orchestrator import fmu_path, native
 from orchestrator.api import prepare
 from orchestrator.master import Master, RunData
@@ -169,8 +170,8 @@ def test_model_exchange_component_falls_back_to_python(caplog):
 
 
 def test_unknown_engine_is_a_clear_error():
-    with pytest.raises(ValueError, match="engine must be 'native' or 'python'"):
-        native.engine_for(prepare("paper2"), "fortran")
+    with pytest.raises(ValueError, match="engine must be 'native' or 'python', not 'fortran'"):
+        orchestrator.run("paper2", stop_time_s=0.1, engine="fortran")
 
 
 def test_cli_engine_option(tmp_path):

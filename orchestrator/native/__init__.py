@@ -185,11 +185,20 @@ def unsupported_reason(system) -> str | None:
     return None
 
 
+#: The engines Master.run steps with.
+ENGINES = ("native", "python")
+
+
+def check_engine(engine: str) -> None:
+    """Raises ValueError for an engine name other than ENGINES."""
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be 'native' or 'python', not {engine!r}")
+
+
 def engine_for(system, engine: str) -> str:
     """The engine that will step the system: ``native`` when asked for and possible,
     else ``python`` (with one log line saying why)."""
-    if engine not in ("native", "python"):
-        raise ValueError(f"engine must be 'native' or 'python', not {engine!r}")
+    check_engine(engine)
     if engine == "python":
         return engine
     reason = unsupported_reason(system)
