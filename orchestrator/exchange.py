@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import SimulationError
 from .modeldesc import EXCHANGEABLE_KINDS, Variable
 from .system import System
 
@@ -157,3 +158,16 @@ def build_layout(system: System) -> ExchangeLayout:
     components = {name: ComponentLayout(name, comp.step_multiple, position[name], kinds[name])
                   for name, comp in system.components.items()}
     return ExchangeLayout(slots.names, components, list(system.order), signals, recorded)
+
+
+def check_finite(layout: ExchangeLayout, buffers: dict[str, np.ndarray], t: float) -> None:
+    """Raise SimulationError naming the first exchanged Real value that is NaN or inf."""
+    names = layout.slot_names["real"]
+    real = buffers["real"]
+    bad = np.flatnonzero(~np.isfinite(real[: len(names)]))
+    if bad.size:
+        name = names[bad[0]]
+        comp, _, var = name.partition(".")
+        if name.startswith("signal:"):
+            comp, var = "signal", name[len("signal:"):]
+        raise SimulationError(comp, var, t, f"value is {real[bad[0]]} (not finite)")

@@ -18,9 +18,12 @@ k = 0, m, 2m, ... over m base steps (the last one possibly shorter), with its in
 held over that step; its outputs are published as soon as it has stepped.
 
 The stepping loop is an *engine*: a function ``engine(stepping, k_begin, k_end)`` that
-runs base steps ``k_begin`` to ``k_end - 1`` of a prepared :class:`Stepping`. The
-Python loops below are the default; another engine can run any chunk of steps on the
-same buffers and layout.
+runs base steps ``k_begin`` to ``k_end - 1`` of a prepared :class:`Stepping` and leaves
+``stepping.k_done`` and ``stepping.row`` as the steps done and rows recorded. Two
+engines ship: ``native`` (the default: :mod:`orchestrator.native` runs the loop in a
+compiled kernel, with the same arithmetic, so bit for bit the same results) and
+``python`` (the loops below, the reference, and what steps a Model Exchange
+component); any other engine can run any chunk of steps on the same buffers.
 
 Only the simulation's own errors (:class:`~orchestrator.errors.SimulationError`,
 including :class:`~orchestrator.errors.FMULoadError`) end a run with an incomplete
@@ -31,18 +34,20 @@ from __future__ import annotations
 import logging
 import math
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
-from .adapters import FmuFactory, Instance, InstanceFactory
+from . import native
+from .adapters import FmiCalls, FmuFactory, Instance, InstanceFactory
 from .errors import SimulationError
-from .exchange import BUFFER_DTYPES, ExchangeLayout, build_layout
+from .exchange import BUFFER_DTYPES, ExchangeLayout, build_layout, check_finite
 from .modeldesc import EXCHANGEABLE_KINDS
 from .progress import progress_meter
 from .results import RunData
-from .signals import SignalWriter, signal_writers, write_signals
+from .signals import SignalTable, SignalWriter, signal_table, signal_writers, write_signals
 from .system import System
 
 log = logging.getLogger(__name__)
@@ -57,6 +62,8 @@ class StepEntry:
     set_inputs: Callable[[float], None]
     do_step: Callable[[float, float], None]
     get_outputs: Callable[[float], None]
+    name: str = ""                      # the component
+    calls: FmiCalls | None = None       # its FMI functions, for a compiled engine
 
 
 def step_schedule(plan: list[StepEntry]) -> list[list[StepEntry]]:
@@ -82,6 +89,8 @@ class Stepping:
     times: np.ndarray
     recorded: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]  # (kind, buffer, slots, rows)
     extra_getters: list[Callable[[float], None]]
+    signal_tables: list[SignalTable] = field(default_factory=list)  # per layout.signals entry
+    method: str = "jacobi"               # the master algorithm ("jacobi" or "gauss-seidel")
     k_done: int = 0
     row: int = 0
     schedule: list[list[StepEntry]] = field(default_factory=list)
@@ -157,19 +166,35 @@ def gauss_seidel_steps(run: Stepping, k_begin: int, k_end: int) -> None:
 #: the Python stepping loop of each master algorithm
 PYTHON_ENGINES = {"jacobi": jacobi_steps, "gauss-seidel": gauss_seidel_steps}
 Engine = Callable[[Stepping, int, int], None]
+#: the engines Master.run steps with by name
+ENGINE_NAMES = ("native", "python")
 
 
-def check_finite(layout: ExchangeLayout, buffers: dict[str, np.ndarray], t: float) -> None:
-    """Raise SimulationError naming the first exchanged Real value that is NaN or inf."""
-    names = layout.slot_names["real"]
-    real = buffers["real"]
-    bad = np.flatnonzero(~np.isfinite(real[: len(names)]))
-    if bad.size:
-        name = names[bad[0]]
-        comp, _, var = name.partition(".")
-        if name.startswith("signal:"):
-            comp, var = "signal", name[len("signal:"):]
-        raise SimulationError(comp, var, t, f"value is {real[bad[0]]} (not finite)")
+class LoopTiming:
+    """The stepping loop's wall and CPU time, and what a timed native engine says of
+    where it went (doStep, the FMUs' set/get, the clock reads)."""
+
+    def __init__(self, engine_name: str):
+        self.engine_name = engine_name
+        self.wall_s = self.cpu_s = None
+        self.breakdown_s = None
+
+    @contextmanager
+    def measure(self, engine: Engine, fmu_time: list | None):
+        wall0, cpu0 = time.perf_counter(), time.process_time()
+        try:
+            yield
+            self.wall_s, self.cpu_s = time.perf_counter() - wall0, time.process_time() - cpu0
+        finally:
+            if fmu_time is not None and isinstance(engine, native.NativeEngine):
+                fmu_time[0] = engine.fmu_step_time_s
+                self.breakdown_s = engine.timing_breakdown_s()
+
+    def fill(self, data: RunData, complete: bool) -> None:
+        data.engine = self.engine_name
+        data.loop_time_s = self.wall_s if complete else None
+        data.loop_cpu_time_s = self.cpu_s if complete else None
+        data.timing_breakdown_s = self.breakdown_s
 
 
 class Master:
@@ -264,33 +289,57 @@ class Master:
         for name in self.layout.stepping_order(sc.method):
             inst, multiple = self.instances[name], self.layout.components[name].step_multiple
             plan.append(StepEntry(multiple, multiple * sc.step_s, inst.make_set_inputs(),
-                                  inst.make_do_step(timing), inst.make_get_outputs()))
+                                  inst.make_do_step(timing), inst.make_get_outputs(), name, inst.fmi_calls()))
         extra_getters = [self.instances[n].make_get_outputs(extra=True)
                          for n, c in self.layout.components.items() if c.has_extra]
         return Stepping(self.layout, self.buffers, plan, self.signals, sc.start_time_s, sc.step_s, n_steps, dec,
-                        np.zeros(n_rows), recorded, extra_getters)
+                        np.zeros(n_rows), recorded, extra_getters,
+                        [signal_table(feed) for feed in self.system.signals], sc.method)
 
-    def run(self, progress: bool = False, timing: bool = False, engine: Engine | None = None) -> RunData:
+    def run(self, progress: bool = False, timing: bool = False, engine: str | Engine = "native") -> RunData:
         """Initialize and step to the stop time. A SimulationError (a failed FMI call,
         a NaN, an FMU that cannot be loaded) does not raise: the returned RunData is
-        then marked incomplete and holds what was recorded until then."""
+        then marked incomplete and holds what was recorded until then.
+
+        ``engine``: ``"native"`` (the compiled kernel; a system it cannot step, such as
+        one with a Model Exchange component, runs on Python, with one log line),
+        ``"python"`` (the reference loops), or an engine function."""
+        if not callable(engine) and engine not in ENGINE_NAMES:
+            raise ValueError(f"engine must be 'native' or 'python' (or an engine function), not {engine!r}")
         sc = self.sc
         wall0 = time.perf_counter()
-        step_engine = engine or PYTHON_ENGINES[sc.method]
         fmu_time = [0.0] if timing else None
         error = None
         stepping = None
+        used = loop = None
         try:
             self.initialize()
             stepping = self.prepare_stepping(fmu_time)
             stepping.record(sc.start_time_s)
-            self._step_all(stepping, step_engine, progress)
+            step_engine, used = self._choose_engine(stepping, engine, timing)
+            loop = LoopTiming(used)
+            with loop.measure(step_engine, fmu_time):
+                self._step_all(stepping, step_engine, progress)
         except SimulationError as e:
             error = str(e)
             log.error("run stopped: %s", error)
         finally:
             self.cleanup()
-        return self._run_data(stepping, error, time.perf_counter() - wall0, fmu_time)
+        data = self._run_data(stepping, error, time.perf_counter() - wall0, fmu_time)
+        if loop is not None:
+            loop.fill(data, complete=error is None)
+        return data
+
+    def _choose_engine(self, stepping: Stepping, engine: str | Engine, timing: bool) -> tuple[Engine, str]:
+        """The engine function for this run and its name (once per run)."""
+        if callable(engine):
+            return engine, getattr(engine, "__name__", type(engine).__name__)
+        if engine == "native":
+            reason = native.unsupported_reason(stepping)
+            if reason is None:
+                return native.NativeEngine(stepping, timing), "native"
+            log.info("native engine not used: %s; stepping with the Python engine", reason)
+        return PYTHON_ENGINES[self.sc.method], "python"
 
     @staticmethod
     def _step_all(stepping: Stepping, engine: Engine, progress: bool) -> None:

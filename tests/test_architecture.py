@@ -27,6 +27,7 @@ LAYERS = [
     ["exchange"],                                    # buffer layout of a built system
     ["signals", "ssp."],                             # signal tables; SSP reader and writer
     ["adapters."],                                   # FMI adapters behind one protocol
+    ["native."],                                     # the compiled stepping engine (over adapters' FMI calls)
     ["master"],                                      # initialize and step
     ["report."],                                     # the HTML report of a run's folder
     ["api"],                                         # ties everything together

@@ -160,6 +160,9 @@ class FakeInstance:
             check_status(self.name, self.logs, status, "fmi2DoStep", t)
         return do_step
 
+    def fmi_calls(self):
+        return None  # no FMI functions: the Python engine steps the fakes
+
     def terminate(self):
         self.calls.append(("terminate", self.name))
 

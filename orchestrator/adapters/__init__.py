@@ -17,7 +17,10 @@ libcosim drives its slaves)::
 
 ``set_inputs``, ``get_outputs`` and ``do_step`` are closures made once by
 ``make_set_inputs()``, ``make_get_outputs(extra=False)`` and ``make_do_step(timing)``
-so the stepping loop calls prepared ctypes functions only. Errors are reported as
+so the stepping loop calls prepared ctypes functions only. ``fmi_calls()`` gives a
+compiled engine (:mod:`orchestrator.native`) the instance pointer and FMI function
+addresses to make the same calls itself (:class:`~.blocks.FmiCalls`), or None when the
+instance is not stepped by plain FMI calls (Model Exchange: the master integrates it). Errors are reported as
 :class:`~orchestrator.errors.SimulationError` (an FMI call failed) or
 :class:`~orchestrator.errors.FMULoadError` (the FMU cannot be loaded).
 
@@ -35,6 +38,7 @@ import numpy as np
 from ..errors import FMULoadError
 from ..exchange import ComponentLayout
 from ..system import Component
+from .blocks import FmiCalls
 from .fmi2_cs import Fmi2CoSimulation
 from .fmi2_me import Fmi2ModelExchange
 from .fmi3_cs import Fmi3CoSimulation
@@ -53,6 +57,7 @@ class Instance(Protocol):
     def make_set_inputs(self) -> Callable[[float], None]: ...
     def make_get_outputs(self, extra: bool = False) -> Callable[[float], None]: ...
     def make_do_step(self, timing: list | None = None) -> Callable[[float, float], None]: ...
+    def fmi_calls(self) -> FmiCalls | None: ...
     def terminate(self) -> None: ...
     def free(self) -> None: ...
 
@@ -102,5 +107,5 @@ class FmuFactory:
         restore_default_fmu_logger()
 
 
-__all__ = ["Instance", "InstanceFactory", "FmuFactory", "adapter_class", "Fmi2CoSimulation",
+__all__ = ["Instance", "InstanceFactory", "FmiCalls", "FmuFactory", "adapter_class", "Fmi2CoSimulation",
            "Fmi2ModelExchange", "Fmi3CoSimulation", "restore_default_fmu_logger"]

@@ -28,6 +28,11 @@ class Fmi2ModelExchange(Fmi2Instance):
 
     fmpy_class = fmi2.FMU2Model
 
+    def fmi_calls(self) -> None:
+        """None: the master integrates a Model Exchange FMU itself (its RK4 below), so
+        only the Python engine steps it."""
+        return None
+
     def exit_initialization(self, t: float) -> None:
         super().exit_initialization(t)
         md = self.comp.md

@@ -16,7 +16,7 @@ from ..errors import FMULoadError, SimulationError
 from ..exchange import ComponentLayout
 from ..modeldesc import Variable
 from ..system import Component
-from .blocks import CTYPES, Block, buffer_view, check_status, input_block
+from .blocks import CTYPES, Block, FmiCalls, buffer_view, check_status, function_address, input_block
 from .logger import FmuLogs
 
 #: kind -> (FMI 3.0 type name in the function names, ctypes element type)
@@ -138,6 +138,13 @@ class Fmi3CoSimulation:
                 if view is not None:
                     target[:] = view
         return get_outputs
+
+    def fmi_calls(self) -> FmiCalls:
+        """The instance and its fmi3DoStep, fmi3Set/Get{Float64,Int32,Boolean}."""
+        return FmiCalls(self.name, 3, self.c, function_address(self.f["fmi3DoStep"]),
+                        {kind: function_address(self.f[f"fmi3Set{name}"]) for kind, (name, _) in FMI3_TYPES.items()},
+                        {kind: function_address(self.f[f"fmi3Get{name}"]) for kind, (name, _) in FMI3_TYPES.items()},
+                        self.check)
 
     def make_do_step(self, timing: list | None = None) -> Callable[[float, float], None]:
         """do_step(t, h): one ``fmi3DoStep`` (inputs already set)."""
