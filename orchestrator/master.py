@@ -34,7 +34,6 @@ from __future__ import annotations
 import logging
 import math
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -170,31 +169,15 @@ Engine = Callable[[Stepping, int, int], None]
 ENGINE_NAMES = ("native", "python")
 
 
-class LoopTiming:
-    """The stepping loop's wall and CPU time, and what a timed native engine says of
-    where it went (doStep, the FMUs' set/get, the clock reads)."""
+@dataclass
+class LoopRecord:
+    """How the stepping went: the engine's name, the loop's wall and CPU time (of a
+    run that got to the end), and a timed native run's breakdown."""
 
-    def __init__(self, engine_name: str):
-        self.engine_name = engine_name
-        self.wall_s = self.cpu_s = None
-        self.breakdown_s = None
-
-    @contextmanager
-    def measure(self, engine: Engine, fmu_time: list | None):
-        wall0, cpu0 = time.perf_counter(), time.process_time()
-        try:
-            yield
-            self.wall_s, self.cpu_s = time.perf_counter() - wall0, time.process_time() - cpu0
-        finally:
-            if fmu_time is not None and isinstance(engine, native.NativeEngine):
-                fmu_time[0] = engine.fmu_step_time_s
-                self.breakdown_s = engine.timing_breakdown_s()
-
-    def fill(self, data: RunData, complete: bool) -> None:
-        data.engine = self.engine_name
-        data.loop_time_s = self.wall_s if complete else None
-        data.loop_cpu_time_s = self.cpu_s if complete else None
-        data.timing_breakdown_s = self.breakdown_s
+    engine: str | None = None
+    wall_s: float | None = None
+    cpu_s: float | None = None
+    breakdown_s: dict[str, float] | None = None
 
 
 class Master:
@@ -311,24 +294,26 @@ class Master:
         fmu_time = [0.0] if timing else None
         error = None
         stepping = None
-        used = loop = None
+        loop = LoopRecord()
         try:
             self.initialize()
             stepping = self.prepare_stepping(fmu_time)
             stepping.record(sc.start_time_s)
-            step_engine, used = self._choose_engine(stepping, engine, timing)
-            loop = LoopTiming(used)
-            with loop.measure(step_engine, fmu_time):
+            step_engine, loop.engine = self._choose_engine(stepping, engine, timing)
+            loop_wall0, loop_cpu0 = time.perf_counter(), time.process_time()
+            try:
                 self._step_all(stepping, step_engine, progress)
+            finally:
+                if timing and isinstance(step_engine, native.NativeEngine):
+                    fmu_time[0] = step_engine.fmu_step_time_s
+                    loop.breakdown_s = step_engine.timing_breakdown_s()
+            loop.wall_s, loop.cpu_s = time.perf_counter() - loop_wall0, time.process_time() - loop_cpu0
         except SimulationError as e:
             error = str(e)
             log.error("run stopped: %s", error)
         finally:
             self.cleanup()
-        data = self._run_data(stepping, error, time.perf_counter() - wall0, fmu_time)
-        if loop is not None:
-            loop.fill(data, complete=error is None)
-        return data
+        return self._run_data(stepping, error, time.perf_counter() - wall0, fmu_time, loop)
 
     def _choose_engine(self, stepping: Stepping, engine: str | Engine, timing: bool) -> tuple[Engine, str]:
         """The engine function for this run and its name (once per run)."""
@@ -360,7 +345,7 @@ class Master:
                 bar.close()
 
     def _run_data(self, stepping: Stepping | None, error: str | None, wall_s: float,
-                  fmu_time: list | None) -> RunData:
+                  fmu_time: list | None, loop: LoopRecord) -> RunData:
         row = stepping.row if stepping is not None else 0
         columns, units, descriptions = {}, {}, {}
         for kind, _, _, rows in (stepping.recorded if stepping is not None else []):
@@ -375,4 +360,5 @@ class Master:
         return RunData(time_s=times, columns=ordered, complete=error is None, error=error, wall_time_s=wall_s,
                        steps_done=stepping.k_done if stepping is not None else 0,
                        fmu_step_time_s=fmu_time[0] if fmu_time is not None else None,
-                       units=units, descriptions=descriptions)
+                       units=units, descriptions=descriptions, engine=loop.engine, loop_time_s=loop.wall_s,
+                       loop_cpu_time_s=loop.cpu_s, timing_breakdown_s=loop.breakdown_s)

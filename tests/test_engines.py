@@ -17,7 +17,7 @@ import pytest
 import orchestrator
 from orchestrator import fmu_path, native
 from orchestrator.api import prepare
-from orchestrator.master import Master
+from orchestrator.master import PYTHON_ENGINES, Master
 from orchestrator.results import RunData
 from orchestrator.scenario import builtin_scenarios
 
@@ -153,6 +153,28 @@ def test_nan_reported_alike_by_both_engines():
     assert python.error == "signal: torque at t = 0.5 s: value is nan (not finite)"
     assert python.steps_done == 499 and python.time_s[-1] == pytest.approx(0.49)
     assert_identical(python, compiled)
+
+
+# -- chunks: the engines leave a Stepping alike ------------------------------------------
+
+def test_engines_take_turns_on_one_run():
+    """One run whose chunks of 97 base steps (off the decimation grid) go alternately to
+    the native and the Python engine gives the Python engine's result: the native
+    engine leaves the buffers, k_done and row as the Python engine does, and takes up
+    a Stepping the Python engine advanced."""
+    engines = {}
+
+    def alternating(stepping, k_begin, k_end):
+        compiled = engines.setdefault("native", native.NativeEngine(stepping))
+        for turn, k in enumerate(range(k_begin, k_end, 97)):
+            engine = compiled if turn % 2 == 0 else PYTHON_ENGINES[stepping.method]
+            engine(stepping, k, min(k + 97, k_end))
+            assert stepping.k_done == min(k + 97, k_end)
+
+    python = run_engine("paper2", "python", stop_time_s=3.0)
+    taking_turns = Master(prepare("paper2", stop_time_s=3.0)).run(engine=alternating)
+    assert taking_turns.engine == "alternating" and taking_turns.complete, taking_turns.error
+    assert_identical(python, taking_turns)
 
 
 # -- what the kernel does not step, the Python engine does -----------------------------
