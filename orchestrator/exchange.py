@@ -4,12 +4,16 @@ All values the master moves between components live in three flat buffers, one p
 value kind (``real``: float64, ``integer`` and ``boolean``: int32). The layout says,
 for every component and kind, which value references it reads and writes and where:
 
-* its **outputs** occupy one contiguous block of slots (``output_start`` onwards,
-  in ``output_vrs`` order), so one FMI get call fills them in place;
+* its **exchanged outputs** (those another component or a track table reads) occupy
+  one contiguous block of slots (``output_start`` onwards, in ``output_vrs`` order),
+  so one FMI get call after each of its steps fills them in place;
 * each **input** is read from the slot of its source (``input_slots``, one per entry of
   ``input_vrs``): a connected output's slot or a signal's slot;
-* recorded variables that are neither outputs nor fed inputs (``extra_vrs``) get their
-  own contiguous block, read on recorded steps only.
+* recorded variables that nothing reads (outputs nobody is connected to, locals,
+  parameters: ``extra_vrs``) get their own contiguous block, read on recorded steps
+  only. So a master reads at every step only what the coupling needs (in paper
+  scenario 1, 11 of the 114 output values), the rest once per recorded row; the values
+  recorded are the same, since nothing changes an FMU between its last step and the row.
 
 Signals get one slot each; ``recorded`` says which (kind, slot) each result column is.
 The fields are plain lists of ints and strings so that another stepping engine (a
@@ -107,12 +111,14 @@ class _SlotTable:
 
 
 def build_layout(system: System) -> ExchangeLayout:
-    """Lay out the buffers: output blocks, then signal slots, then recorded extras."""
+    """Lay out the buffers: exchanged output blocks, then signal slots, then recorded extras."""
     slots = _SlotTable()
     kinds: dict[str, dict[str, KindLayout]] = {name: {} for name in system.components}
+    exchanged = {conn.source.ref for conn in system.connections}
+    exchanged |= {feed.position.ref for feed in system.signals if feed.position is not None}
     for name, comp in system.components.items():
         for kind in EXCHANGEABLE_KINDS:
-            outputs = comp.outputs(kind)
+            outputs = [v for v in comp.outputs(kind) if v.ref in exchanged]
             kinds[name][kind] = KindLayout(output_vrs=[v.vr for v in outputs],
                                            output_start=len(slots.names[kind]),
                                            output_names=[v.name for v in outputs])

@@ -3,8 +3,10 @@
 Design for speed (the loop runs 10^5 to 10^6 macro steps):
 
 * All exchanged values live in three flat numpy buffers (Real, Integer, Boolean) laid
-  out by :mod:`orchestrator.exchange`: every component's outputs occupy one contiguous
-  block, and the ctypes array an FMI get call fills *is* that block.
+  out by :mod:`orchestrator.exchange`: every component's exchanged outputs (those
+  another component reads) occupy one contiguous block, and the ctypes array an FMI
+  get call fills *is* that block; recorded values nothing reads are read on recorded
+  steps only.
 * A component's inputs are gathered with one ``numpy.take(..., out=)`` into a
   pre-built ctypes array, then set with one FMI set call (:mod:`orchestrator.adapters`).
 * Results go into pre-allocated numpy arrays.
@@ -104,31 +106,42 @@ class Stepping:
         self.finish_step = self._make_finish_step()
 
     def record(self, t: float) -> None:
-        """Store the recorded columns at time t as the next row."""
-        self.times[self.row] = t
+        """Read the recorded extras at time t, then store the recorded columns as the next row."""
+        self.read_extras(t)
+        self.store_row(t)
+
+    def read_extras(self, t: float) -> None:
         for get_extra in self.extra_getters:
             get_extra(t)
+
+    def store_row(self, t: float) -> None:
+        self.times[self.row] = t
         for _, buffer, slots, rows in self.recorded:
             np.take(buffer, slots, out=rows[self.row])
         self.row += 1
 
     def _make_finish_step(self) -> Callable[[int, float], None]:
         """finish_step(k_done, t_next), after base step k_done - 1: the signals at
-        t_next, the NaN stop, and recording every ``decimation`` steps and at the end."""
+        t_next; every ``decimation`` steps and at the end, the recorded extras; the
+        NaN stop (over the exchanged values, and on a recorded step over the extras
+        just read, so no row holds a NaN); then the row."""
         layout, buffers, signals = self.layout, self.buffers, self.signals
         real = buffers["real"]
         real_exchanged = real[: len(layout.slot_names["real"])]
-        decimation, n_steps, record = self.decimation, self.n_steps, self.record
+        decimation, n_steps, read_extras, store_row = self.decimation, self.n_steps, self.read_extras, self.store_row
 
         def finish_step(k_done: int, t_next: float) -> None:
             for function, slot, buffer, position_slot in signals:
                 buffer[slot] = function(t_next if position_slot is None else real[position_slot])
+            recording = k_done % decimation == 0 or k_done == n_steps
+            if recording:
+                read_extras(t_next)
             total = real_exchanged.sum()
             if total - total != 0.0:  # NaN or inf somewhere in the exchanged values
                 check_finite(layout, buffers, t_next)
             self.k_done = k_done
-            if k_done % decimation == 0 or k_done == n_steps:
-                record(t_next)
+            if recording:
+                store_row(t_next)
         return finish_step
 
 

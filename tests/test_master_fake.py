@@ -127,6 +127,7 @@ class FakeInstance:
         self.buffer = buffers["real"]
         self.input_slots = list(zip(real.input_names, real.input_slots))
         self.output_start, self.output_names = real.output_start, real.output_names
+        self.extra_start, self.extra_names = real.extra_start, real.extra_names
         self.inputs = {n: 0.0 for n in self.model.inputs}
 
     def setup(self, start_s, stop_s):
@@ -148,9 +149,10 @@ class FakeInstance:
     def make_get_outputs(self, extra=False):
         def get_outputs(t):
             values = self.model.values(self.inputs)
-            for j, name in enumerate(self.output_names):
-                self.buffer[self.output_start + j] = values[name]
-            self.calls.append(("get_outputs", self.name, t, self.mode))
+            start, names = (self.extra_start, self.extra_names) if extra else (self.output_start, self.output_names)
+            for j, name in enumerate(names):
+                self.buffer[start + j] = values[name]
+            self.calls.append(("get_extras" if extra else "get_outputs", self.name, t, self.mode))
         return get_outputs
 
     def make_do_step(self, timing=None):
@@ -305,9 +307,10 @@ def test_step_schedule():
 
 
 def test_initialization_sweeps_until_the_values_settle():
-    """c1 = 5, c2 = 2*c1, c3 = c2 + 1, swept in the worst order (c3, c2, c1): sweep 1
-    gives (5, 0, 1), sweep 2 (5, 10, 1), sweep 3 (5, 10, 11), sweep 4 the same, so it
-    stops after 4 sweeps."""
+    """c1 = 5, c2 = 2*c1, c3 = c2 + 1, swept in the worst order (c3, c2, c1): the
+    exchanged values (c1, c2) are (5, 0) after sweep 1, (5, 10) after sweep 2, the same
+    after sweep 3, so it stops after 3 sweeps; c3.y, which nothing reads, is read
+    once after initialization (a recorded extra): 11."""
     models = {"c1": Constant(5.0), "c2": Affine(2.0, 0.0), "c3": Affine(1.0, 1.0)}
     factory = FakeFactory(models)
     system = fake_system(models, [("c1.y", "c2.u"), ("c2.y", "c3.u")], "gauss-seidel", 1, order=["c3", "c2", "c1"])
@@ -317,7 +320,7 @@ def test_initialization_sweeps_until_the_values_settle():
     slot = {n: i for i, n in enumerate(master.layout.slot_names["real"])}
     assert (real[slot["c1.y"]], real[slot["c2.y"]], real[slot["c3.y"]]) == (5.0, 10.0, 11.0)
     for name in models:
-        assert len([c for c in factory.of("get_outputs", name) if c[3] == "initialization"]) == 4
+        assert len([c for c in factory.of("get_outputs", name) if c[3] == "initialization"]) == 3
     master.cleanup()
 
 

@@ -294,18 +294,25 @@ static int any_not_finite(const double *values, int64_t n)
     return 0;
 }
 
-/* One row: the time, the extras read from their components, every recorded slot. */
-static int record_row(const KernelPlan *plan, KernelState *state, double t)
+/* The recorded extras (recorded variables nothing reads every step), read from their
+ * components on a recorded step (Stepping.read_extras). */
+static int read_extras(const KernelPlan *plan, KernelState *state, double t)
 {
-    const int64_t r = state->row;
-    int64_t j, n;
     int32_t i;
-
-    plan->times[r] = t;
     for (i = 0; i < plan->n_record_readers; i++) {
         int32_t index = plan->record_readers[i];
         if (get_blocks(plan, state, index, plan->components[index].extras, t)) return 1;
     }
+    return 0;
+}
+
+/* One row: the time and every recorded slot (Stepping.store_row). */
+static void store_row(const KernelPlan *plan, KernelState *state, double t)
+{
+    const int64_t r = state->row;
+    int64_t j, n;
+
+    plan->times[r] = t;
     if ((n = plan->n_record[KERNEL_REAL]) > 0) {
         double *to = (double *)plan->record[KERNEL_REAL] + r * n;
         for (j = 0; j < n; j++) to[j] = plan->real[plan->record_slots[KERNEL_REAL][j]];
@@ -319,7 +326,6 @@ static int record_row(const KernelPlan *plan, KernelState *state, double t)
         for (j = 0; j < n; j++) to[j] = plan->boolean[plan->record_slots[KERNEL_BOOLEAN][j]];
     }
     state->row = r + 1;
-    return 0;
 }
 
 /* ---- the loop ---------------------------------------------------------------------- */
@@ -343,6 +349,7 @@ int32_t kernel_run(KernelPlan *plan, KernelState *state, int64_t k_end)
         double t = plan->t0 + (double)k * plan->h;
         double t_next = plan->t0 + (double)(k + 1) * plan->h;
         int64_t k_next;
+        int recording;
 
         if (plan->gauss_seidel) {
             /* each component sees the outputs just produced by those before it */
@@ -364,7 +371,10 @@ int32_t kernel_run(KernelPlan *plan, KernelState *state, int64_t k_end)
                 if (get_blocks(plan, state, i, plan->components[i].outputs, t_next)) return state->failure;
             }
         }
+        k_next = k + 1;
+        recording = k_next % plan->decimation == 0 || k_next == plan->n_steps;
         write_signals(plan, t_next);
+        if (recording && read_extras(plan, state, t_next)) return state->failure;
         if (any_not_finite(plan->real, plan->n_real)) {
             state->failure = KERNEL_NOT_FINITE;
             state->component = -1;
@@ -373,11 +383,8 @@ int32_t kernel_run(KernelPlan *plan, KernelState *state, int64_t k_end)
             state->time = t_next;
             return state->failure;
         }
-        k_next = k + 1;
         state->k_done = k_next;
-        if (k_next % plan->decimation == 0 || k_next == plan->n_steps) {
-            if (record_row(plan, state, t_next)) return state->failure;
-        }
+        if (recording) store_row(plan, state, t_next);
     }
     return KERNEL_OK;
 }
