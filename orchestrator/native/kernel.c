@@ -1,4 +1,4 @@
-/* The stepping kernel: the macro-step loop of orchestrator.master.Master.run in C.
+/* The stepping kernel: the macro-step loop of orchestrator.master (jacobi_steps, gauss_seidel_steps) in C.
  *
  * It must give the Python engine's results bit for bit, so every floating-point
  * expression is the Python one in the same order (the build turns off contraction
@@ -101,7 +101,7 @@ static void add_exchange_time(const KernelPlan *plan, int32_t index, double star
 /* ---- set inputs, get outputs ------------------------------------------------------ */
 
 /* Gathers the component's inputs from the exchange buffers and sets them, one call
- * per kind (Real, Integer, Boolean), as Fmi2Instance/Fmi3Instance.make_set_inputs. */
+ * per kind (Real, Integer, Boolean), as the adapters' make_set_inputs (orchestrator/adapters). */
 static int set_inputs(const KernelPlan *plan, KernelState *state, int32_t index, double t)
 {
     const KernelComponent *c = &plan->components[index];
@@ -192,7 +192,7 @@ static int get_blocks(const KernelPlan *plan, KernelState *state, int32_t index,
 
 /* ---- advance one component ------------------------------------------------------ */
 
-/* Sets the inputs at t and steps over `step` (Fmi2Instance/Fmi3Instance.make_advance). */
+/* Sets the inputs at t and steps over `step` (the adapters' set_inputs, then do_step). */
 static int advance(const KernelPlan *plan, KernelState *state, int32_t index, double t, double step)
 {
     KernelComponent *c = &plan->components[index];
@@ -243,7 +243,7 @@ static int64_t bisect_right(const double *xs, int64_t n, double x)
     return lo;
 }
 
-/* Value of a table at x, held constant outside its breakpoints (master._table_function). */
+/* Value of a table at x, held constant outside its breakpoints (orchestrator.signals.table_function). */
 static double table_value(const KernelSignal *s, double x)
 {
     int64_t i = bisect_right(s->xs, s->n, x);
