@@ -3,8 +3,10 @@
 Design for speed (the loop runs 10^5 to 10^6 macro steps):
 
 * All exchanged values live in three flat numpy buffers (Real, Integer, Boolean) laid
-  out by :mod:`orchestrator.exchange`: every component's outputs occupy one contiguous
-  block, and the ctypes array an FMI get call fills *is* that block.
+  out by :mod:`orchestrator.exchange`: every component's exchanged outputs (those
+  another component reads) occupy one contiguous block, and the ctypes array an FMI
+  get call fills *is* that block; recorded values nothing reads are read on recorded
+  steps only.
 * A component's inputs are gathered with one ``numpy.take(..., out=)`` into a
   pre-built ctypes array, then set with one FMI set call (:mod:`orchestrator.adapters`).
 * Results go into pre-allocated numpy arrays.
@@ -18,9 +20,12 @@ k = 0, m, 2m, ... over m base steps (the last one possibly shorter), with its in
 held over that step; its outputs are published as soon as it has stepped.
 
 The stepping loop is an *engine*: a function ``engine(stepping, k_begin, k_end)`` that
-runs base steps ``k_begin`` to ``k_end - 1`` of a prepared :class:`Stepping`. The
-Python loops below are the default; another engine can run any chunk of steps on the
-same buffers and layout.
+runs base steps ``k_begin`` to ``k_end - 1`` of a prepared :class:`Stepping` and leaves
+``stepping.k_done`` and ``stepping.row`` as the steps done and rows recorded. Two
+engines ship: ``native`` (the default: :mod:`orchestrator.native` runs the loop in a
+compiled kernel, with the same arithmetic, so bit for bit the same results) and
+``python`` (the loops below, the reference, and what steps a Model Exchange
+component); any other engine can run any chunk of steps on the same buffers.
 
 Only the simulation's own errors (:class:`~orchestrator.errors.SimulationError`,
 including :class:`~orchestrator.errors.FMULoadError`) end a run with an incomplete
@@ -36,13 +41,14 @@ from typing import Callable
 
 import numpy as np
 
-from .adapters import FmuFactory, Instance, InstanceFactory
+from . import native
+from .adapters import FmiCalls, FmuFactory, Instance, InstanceFactory
 from .errors import SimulationError
-from .exchange import BUFFER_DTYPES, ExchangeLayout, build_layout
+from .exchange import BUFFER_DTYPES, ExchangeLayout, build_layout, check_finite
 from .modeldesc import EXCHANGEABLE_KINDS
 from .progress import progress_meter
 from .results import RunData
-from .signals import SignalWriter, signal_writers, write_signals
+from .signals import SignalTable, SignalWriter, signal_table, signal_writers, write_signals
 from .system import System
 
 log = logging.getLogger(__name__)
@@ -57,6 +63,8 @@ class StepEntry:
     set_inputs: Callable[[float], None]
     do_step: Callable[[float, float], None]
     get_outputs: Callable[[float], None]
+    name: str = ""                      # the component
+    calls: FmiCalls | None = None       # its FMI functions, for a compiled engine
 
 
 def step_schedule(plan: list[StepEntry]) -> list[list[StepEntry]]:
@@ -82,6 +90,8 @@ class Stepping:
     times: np.ndarray
     recorded: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]  # (kind, buffer, slots, rows)
     extra_getters: list[Callable[[float], None]]
+    signal_tables: list[SignalTable] = field(default_factory=list)  # per layout.signals entry
+    method: str = "jacobi"               # the master algorithm ("jacobi" or "gauss-seidel")
     k_done: int = 0
     row: int = 0
     schedule: list[list[StepEntry]] = field(default_factory=list)
@@ -96,31 +106,42 @@ class Stepping:
         self.finish_step = self._make_finish_step()
 
     def record(self, t: float) -> None:
-        """Store the recorded columns at time t as the next row."""
-        self.times[self.row] = t
+        """Read the recorded extras at time t, then store the recorded columns as the next row."""
+        self.read_extras(t)
+        self.store_row(t)
+
+    def read_extras(self, t: float) -> None:
         for get_extra in self.extra_getters:
             get_extra(t)
+
+    def store_row(self, t: float) -> None:
+        self.times[self.row] = t
         for _, buffer, slots, rows in self.recorded:
             np.take(buffer, slots, out=rows[self.row])
         self.row += 1
 
     def _make_finish_step(self) -> Callable[[int, float], None]:
         """finish_step(k_done, t_next), after base step k_done - 1: the signals at
-        t_next, the NaN stop, and recording every ``decimation`` steps and at the end."""
+        t_next; every ``decimation`` steps and at the end, the recorded extras; the
+        NaN stop (over the exchanged values, and on a recorded step over the extras
+        just read, so no row holds a NaN); then the row."""
         layout, buffers, signals = self.layout, self.buffers, self.signals
         real = buffers["real"]
         real_exchanged = real[: len(layout.slot_names["real"])]
-        decimation, n_steps, record = self.decimation, self.n_steps, self.record
+        decimation, n_steps, read_extras, store_row = self.decimation, self.n_steps, self.read_extras, self.store_row
 
         def finish_step(k_done: int, t_next: float) -> None:
             for function, slot, buffer, position_slot in signals:
                 buffer[slot] = function(t_next if position_slot is None else real[position_slot])
+            recording = k_done % decimation == 0 or k_done == n_steps
+            if recording:
+                read_extras(t_next)
             total = real_exchanged.sum()
             if total - total != 0.0:  # NaN or inf somewhere in the exchanged values
                 check_finite(layout, buffers, t_next)
             self.k_done = k_done
-            if k_done % decimation == 0 or k_done == n_steps:
-                record(t_next)
+            if recording:
+                store_row(t_next)
         return finish_step
 
 
@@ -157,19 +178,19 @@ def gauss_seidel_steps(run: Stepping, k_begin: int, k_end: int) -> None:
 #: the Python stepping loop of each master algorithm
 PYTHON_ENGINES = {"jacobi": jacobi_steps, "gauss-seidel": gauss_seidel_steps}
 Engine = Callable[[Stepping, int, int], None]
+#: the engines Master.run steps with by name
+ENGINE_NAMES = ("native", "python")
 
 
-def check_finite(layout: ExchangeLayout, buffers: dict[str, np.ndarray], t: float) -> None:
-    """Raise SimulationError naming the first exchanged Real value that is NaN or inf."""
-    names = layout.slot_names["real"]
-    real = buffers["real"]
-    bad = np.flatnonzero(~np.isfinite(real[: len(names)]))
-    if bad.size:
-        name = names[bad[0]]
-        comp, _, var = name.partition(".")
-        if name.startswith("signal:"):
-            comp, var = "signal", name[len("signal:"):]
-        raise SimulationError(comp, var, t, f"value is {real[bad[0]]} (not finite)")
+@dataclass
+class LoopRecord:
+    """How the stepping went: the engine's name, the loop's wall and CPU time (of a
+    run that got to the end), and a timed native run's breakdown."""
+
+    engine: str | None = None
+    wall_s: float | None = None
+    cpu_s: float | None = None
+    breakdown_s: dict[str, float] | None = None
 
 
 class Master:
@@ -264,33 +285,59 @@ class Master:
         for name in self.layout.stepping_order(sc.method):
             inst, multiple = self.instances[name], self.layout.components[name].step_multiple
             plan.append(StepEntry(multiple, multiple * sc.step_s, inst.make_set_inputs(),
-                                  inst.make_do_step(timing), inst.make_get_outputs()))
+                                  inst.make_do_step(timing), inst.make_get_outputs(), name, inst.fmi_calls()))
         extra_getters = [self.instances[n].make_get_outputs(extra=True)
                          for n, c in self.layout.components.items() if c.has_extra]
         return Stepping(self.layout, self.buffers, plan, self.signals, sc.start_time_s, sc.step_s, n_steps, dec,
-                        np.zeros(n_rows), recorded, extra_getters)
+                        np.zeros(n_rows), recorded, extra_getters,
+                        [signal_table(feed) for feed in self.system.signals], sc.method)
 
-    def run(self, progress: bool = False, timing: bool = False, engine: Engine | None = None) -> RunData:
+    def run(self, progress: bool = False, timing: bool = False, engine: str | Engine = "native") -> RunData:
         """Initialize and step to the stop time. A SimulationError (a failed FMI call,
         a NaN, an FMU that cannot be loaded) does not raise: the returned RunData is
-        then marked incomplete and holds what was recorded until then."""
+        then marked incomplete and holds what was recorded until then.
+
+        ``engine``: ``"native"`` (the compiled kernel; a system it cannot step, such as
+        one with a Model Exchange component, runs on Python, with one log line),
+        ``"python"`` (the reference loops), or an engine function."""
+        if not callable(engine) and engine not in ENGINE_NAMES:
+            raise ValueError(f"engine must be 'native' or 'python' (or an engine function), not {engine!r}")
         sc = self.sc
         wall0 = time.perf_counter()
-        step_engine = engine or PYTHON_ENGINES[sc.method]
         fmu_time = [0.0] if timing else None
         error = None
         stepping = None
+        loop = LoopRecord()
         try:
             self.initialize()
             stepping = self.prepare_stepping(fmu_time)
             stepping.record(sc.start_time_s)
-            self._step_all(stepping, step_engine, progress)
+            step_engine, loop.engine = self._choose_engine(stepping, engine, timing)
+            loop_wall0, loop_cpu0 = time.perf_counter(), time.process_time()
+            try:
+                self._step_all(stepping, step_engine, progress)
+            finally:
+                if timing and isinstance(step_engine, native.NativeEngine):
+                    fmu_time[0] = step_engine.fmu_step_time_s
+                    loop.breakdown_s = step_engine.timing_breakdown_s()
+            loop.wall_s, loop.cpu_s = time.perf_counter() - loop_wall0, time.process_time() - loop_cpu0
         except SimulationError as e:
             error = str(e)
             log.error("run stopped: %s", error)
         finally:
             self.cleanup()
-        return self._run_data(stepping, error, time.perf_counter() - wall0, fmu_time)
+        return self._run_data(stepping, error, time.perf_counter() - wall0, fmu_time, loop)
+
+    def _choose_engine(self, stepping: Stepping, engine: str | Engine, timing: bool) -> tuple[Engine, str]:
+        """The engine function for this run and its name (once per run)."""
+        if callable(engine):
+            return engine, getattr(engine, "__name__", type(engine).__name__)
+        if engine == "native":
+            reason = native.unsupported_reason(stepping)
+            if reason is None:
+                return native.NativeEngine(stepping, timing), "native"
+            log.info("native engine not used: %s; stepping with the Python engine", reason)
+        return PYTHON_ENGINES[self.sc.method], "python"
 
     @staticmethod
     def _step_all(stepping: Stepping, engine: Engine, progress: bool) -> None:
@@ -311,7 +358,7 @@ class Master:
                 bar.close()
 
     def _run_data(self, stepping: Stepping | None, error: str | None, wall_s: float,
-                  fmu_time: list | None) -> RunData:
+                  fmu_time: list | None, loop: LoopRecord) -> RunData:
         row = stepping.row if stepping is not None else 0
         columns, units, descriptions = {}, {}, {}
         for kind, _, _, rows in (stepping.recorded if stepping is not None else []):
@@ -326,4 +373,5 @@ class Master:
         return RunData(time_s=times, columns=ordered, complete=error is None, error=error, wall_time_s=wall_s,
                        steps_done=stepping.k_done if stepping is not None else 0,
                        fmu_step_time_s=fmu_time[0] if fmu_time is not None else None,
-                       units=units, descriptions=descriptions)
+                       units=units, descriptions=descriptions, engine=loop.engine, loop_time_s=loop.wall_s,
+                       loop_cpu_time_s=loop.cpu_s, timing_breakdown_s=loop.breakdown_s)

@@ -4,6 +4,7 @@ outside their breakpoints."""
 from __future__ import annotations
 
 from bisect import bisect_right
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -36,13 +37,32 @@ def table_function(xs: list[float], vs: list[float], interpolation: str) -> Call
     return linear
 
 
-def signal_function(feed: SignalFeed) -> Callable[[float], float]:
-    """f(t), or f(x) of a track table, of one signal source."""
+@dataclass
+class SignalTable:
+    """One signal source as data (what a compiled engine evaluates itself, as
+    :func:`signal_function` does): ``interpolation`` "constant" (``value``), or
+    "linear" or "step" over ``breakpoints`` (times or positions) and ``values``."""
+
+    interpolation: str
+    breakpoints: list[float]
+    values: list[float]
+    value: float = 0.0
+
+
+def signal_table(feed: SignalFeed) -> SignalTable:
     spec = feed.spec
     if spec.kind == "constant":
-        value = float(spec.value)
+        return SignalTable("constant", [], [], float(spec.value))
+    return SignalTable(spec.interpolation, [float(x) for x in spec.breakpoints], [float(v) for v in spec.values])
+
+
+def signal_function(feed: SignalFeed) -> Callable[[float], float]:
+    """f(t), or f(x) of a track table, of one signal source."""
+    table = signal_table(feed)
+    if table.interpolation == "constant":
+        value = table.value
         return lambda _x: value
-    return table_function(spec.breakpoints, spec.values, spec.interpolation)
+    return table_function(table.breakpoints, table.values, table.interpolation)
 
 
 #: (function, slot, buffer, real slot of the position or None) of one signal

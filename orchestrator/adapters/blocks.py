@@ -1,9 +1,13 @@
-"""What every FMI adapter shares: ctypes value blocks over the exchange buffers, and
-turning an FMI status into a log line or a :class:`SimulationError`."""
+"""What every FMI adapter shares: ctypes value blocks over the exchange buffers,
+turning an FMI status into a log line or a :class:`SimulationError`, and the FMI
+functions a compiled engine calls directly (:class:`FmiCalls`)."""
 from __future__ import annotations
 
+import ctypes
 import logging
 from ctypes import c_double, c_int, c_uint
+from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -50,3 +54,26 @@ def check_status(name: str, logs: FmuLogs | None, status: int, call: str, t: flo
     detail = logs.last_error.get(name, "") if logs is not None else ""
     raise SimulationError(name, call, t, f"returned {STATUS_NAMES.get(status, status)}"
                           + (f": {detail}" if detail else ""))
+
+
+def function_address(function) -> int:
+    """The C address of one of fmpy's ctypes function objects."""
+    return ctypes.cast(function, ctypes.c_void_p).value
+
+
+@dataclass
+class FmiCalls:
+    """What an engine outside Python needs to step one Co-Simulation instance with the
+    FMU's own functions: the instance pointer and the addresses of its doStep and of
+    its set and get function of each value kind (``real``, ``integer``, ``boolean``:
+    fmi2SetReal... or fmi3SetFloat64, fmi3SetInt32, fmi3SetBoolean), and ``check``,
+    which turns a status of one of those calls into the Python engine's log line or
+    :class:`SimulationError` (with the FMU's last error message)."""
+
+    name: str
+    fmi_version: int
+    instance: int
+    do_step: int
+    setters: dict[str, int]
+    getters: dict[str, int]
+    check: Callable[[int, str, float], None]
