@@ -24,6 +24,12 @@ VALUE_KINDS = {
 }
 #: FMI 3.0 types the master exchanges (other FMI 3.0 types are not connectable).
 FMI3_EXCHANGE_KINDS = {"Float64": "real", "Int32": "integer", "Boolean": "boolean", "String": "string"}
+#: Values each FMI integer type can hold (FMI 2.0 Integer and Enumeration are 32-bit).
+INTEGER_RANGES = {
+    "Integer": (-2**31, 2**31 - 1), "Enumeration": (-2**31, 2**31 - 1), "Int32": (-2**31, 2**31 - 1),
+    "Int8": (-2**7, 2**7 - 1), "UInt8": (0, 2**8 - 1), "Int16": (-2**15, 2**15 - 1), "UInt16": (0, 2**16 - 1),
+    "UInt32": (0, 2**32 - 1), "Int64": (-2**63, 2**63 - 1), "UInt64": (0, 2**64 - 1),
+}
 #: Kinds held in the exchange buffers (connected, fed by signals, recorded).
 EXCHANGEABLE_KINDS = ("real", "integer", "boolean")
 
@@ -43,6 +49,9 @@ class Variable:
     unit: str | None
     start: str | None
     description: str
+    minimum: float | None = None   # declared min (of the variable or its type), if any
+    maximum: float | None = None
+    enumeration: tuple[int, ...] | None = None  # the declared item values of an Enumeration
 
     @property
     def ref(self) -> str:
@@ -59,6 +68,25 @@ def unit_of(model_variable) -> str | None:
     return None
 
 
+def _number(text: str | None) -> float | None:
+    try:
+        return float(text) if text is not None else None
+    except ValueError:
+        return None
+
+
+def declared_range(model_variable) -> tuple[float | None, float | None, tuple[int, ...] | None]:
+    """(min, max, enumeration item values) an fmpy model variable declares, on
+    itself or on its declared type."""
+    declared = model_variable.declaredType
+    minimum = _number(model_variable.min if model_variable.min is not None else getattr(declared, "min", None))
+    maximum = _number(model_variable.max if model_variable.max is not None else getattr(declared, "max", None))
+    items = None
+    if model_variable.type == "Enumeration" and declared is not None and declared.items:
+        items = tuple(int(item.value) for item in declared.items if _number(item.value) is not None)
+    return minimum, maximum, items
+
+
 def kind_of(fmi_type: str, fmi_major: int) -> str:
     """The master's value kind of an FMI type name (the type name when not exchangeable)."""
     kinds = VALUE_KINDS if fmi_major == 2 else FMI3_EXCHANGE_KINDS
@@ -67,15 +95,17 @@ def kind_of(fmi_type: str, fmi_major: int) -> str:
 
 def read_variables(md: ModelDescription, component: str) -> dict[str, Variable]:
     """The model variables of an FMU as :class:`Variable`, by name, for one instance."""
-    return {
-        v.name: Variable(
-            component=component, name=v.name, vr=v.valueReference,
-            kind=kind_of(v.type, md.fmiMajorVersion), fmi_type=v.type, causality=v.causality,
-            variability=v.variability, initial=v.initial, unit=unit_of(v), start=v.start,
-            description=v.description or "",
-        )
-        for v in md.modelVariables
-    }
+    return {v.name: _variable(v, md.fmiMajorVersion, component) for v in md.modelVariables}
+
+
+def _variable(v, fmi_major: int, component: str) -> Variable:
+    minimum, maximum, enumeration = declared_range(v)
+    return Variable(
+        component=component, name=v.name, vr=v.valueReference,
+        kind=kind_of(v.type, fmi_major), fmi_type=v.type, causality=v.causality,
+        variability=v.variability, initial=v.initial, unit=unit_of(v), start=v.start,
+        description=v.description or "", minimum=minimum, maximum=maximum, enumeration=enumeration,
+    )
 
 
 def feedthrough(md: ModelDescription) -> dict[str, set[str]]:

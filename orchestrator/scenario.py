@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +31,14 @@ from .errors import ScenarioError
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / "scenario.schema.json"
+
+#: Deepest nesting of objects and lists a scenario may have (the shipped ones need 4).
+MAX_NESTING = 32
+#: Largest integer a scenario may hold: no FMI integer type is wider than 64 bits.
+MAX_INTEGER = 2**63 - 1
+#: Most base steps a run may take: at the master's 10^4 to 10^5 steps per second
+#: that is more than a day; a longer run is almost surely a typo in step or stop.
+MAX_STEPS = 10**10
 
 _CONNECTION_RE = re.compile(r"^\s*([A-Za-z_]\w*)\.(\S+)\s*->\s*([A-Za-z_]\w*)\.(\S+)\s*$")
 _VARREF_RE = re.compile(r"^([A-Za-z_]\w*)\.(\S+)$")
@@ -120,7 +129,12 @@ def resolve_scenario_path(scenario: str | Path) -> Path:
     if isinstance(scenario, str) and scenario in builtin:
         return builtin[scenario]
     path = Path(scenario).expanduser()
-    if not path.is_file():
+    try:
+        found = path.is_file()
+    except OSError as e:  # a name longer than the file system allows, ...
+        raise ScenarioError(path if len(str(path)) < 200 else str(path)[:200] + "...", "$",
+                            f"cannot be opened: {e.strerror}") from None
+    if not found:
         raise ScenarioError(
             path, "$",
             "no such scenario file; built-in scenarios are " + ", ".join(builtin),
@@ -173,12 +187,39 @@ def check_schema(doc: Any, file: str | Path) -> None:
         raise ScenarioError(file, path, problem)
 
 
-def read_json(path: Path) -> dict:
+def read_json(path: Path) -> Any:
+    """The parsed JSON document of a scenario file."""
     try:
         with open(path, encoding="utf-8") as f:
             return json.load(f)
     except json.JSONDecodeError as e:
-        raise ScenarioError(path, "$", f"not valid JSON: {e.msg} at line {e.lineno} column {e.colno}")
+        raise ScenarioError(path, "$", f"not valid JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
+    except UnicodeDecodeError as e:
+        raise ScenarioError(path, "$", f"not UTF-8 text: byte 0x{e.object[e.start]:02x} at offset {e.start}") from None
+    except RecursionError:
+        raise ScenarioError(path, "$", f"nested too deeply (a scenario nests at most {MAX_NESTING} levels)") from None
+    except OSError as e:
+        raise ScenarioError(path, "$", f"cannot be read: {e.strerror}") from None
+
+
+def check_values(doc: Any, file: str | Path, root: str = "$") -> None:
+    """Raise ScenarioError naming the JSON path of the first value no scenario can
+    hold: NaN or infinity (Python's JSON parser accepts ``NaN``, ``Infinity`` and
+    ``1e400``), an integer wider than 64 bits, or nesting deeper than MAX_NESTING.
+    Walks the document without recursion, in document order."""
+    pending = [(doc, root, 0)]
+    while pending:
+        node, json_path, depth = pending.pop()
+        if depth > MAX_NESTING:
+            raise ScenarioError(file, json_path, f"nested more than {MAX_NESTING} levels deep")
+        if isinstance(node, dict):
+            pending += reversed([(v, f"{json_path}.{k}", depth + 1) for k, v in node.items()])
+        elif isinstance(node, list):
+            pending += reversed([(v, f"{json_path}[{i}]", depth + 1) for i, v in enumerate(node)])
+        elif isinstance(node, float) and not math.isfinite(node):
+            raise ScenarioError(file, json_path, f"{node} is not a finite number")
+        elif isinstance(node, int) and not isinstance(node, bool) and abs(node) > MAX_INTEGER:
+            raise ScenarioError(file, json_path, f"integer {node:.6g} is out of range (at most 64 bits)")
 
 
 def parse_varref(text: str, file: Path, json_path: str) -> VarRef:
@@ -220,7 +261,11 @@ def _resolve_fmu(spec: str, scenario_path: Path, json_path: str) -> tuple[Path, 
     path = Path(spec).expanduser()
     if not path.is_absolute():
         path = scenario_path.parent / path
-    if not path.is_file():
+    try:
+        found = path.is_file()
+    except OSError as e:  # a name longer than the file system allows, ...
+        raise ScenarioError(scenario_path, json_path, f"FMU file cannot be opened: {e.strerror}") from None
+    if not found:
         raise ScenarioError(
             scenario_path, json_path,
             f"FMU file {spec!r} not found (looked at {path}); built-in FMUs are "
@@ -230,11 +275,19 @@ def _resolve_fmu(spec: str, scenario_path: Path, json_path: str) -> tuple[Path, 
 
 
 def _check_times(doc: dict, file: Path) -> None:
+    """Stop after start, a finite span, a whole number of steps, not too many of them."""
     start, stop = doc["start_time_s"], doc["stop_time_s"]
     if stop <= start:
         raise ScenarioError(file, "$.stop_time_s", f"stop time {stop} s is not after start time {start} s")
+    span = stop - start
+    if not math.isfinite(span):
+        raise ScenarioError(file, "$.stop_time_s", f"the run from {start} s to {stop} s is not a finite time span")
     step = doc.get("algorithm", {}).get("step_s", 1e-3)
-    n = (stop - start) / step
+    n = span / step
+    if not n <= MAX_STEPS:
+        raise ScenarioError(file, "$.algorithm.step_s",
+                            f"the run ({span:g} s) in steps of {step:g} s is {n:.3g} steps; at most {MAX_STEPS:.0e} "
+                            "are allowed (more would take days)")
     if n < 1:
         raise ScenarioError(file, "$.algorithm.step_s", f"step {step} s is longer than the run ({stop - start} s)")
     if abs(n - round(n)) > 1e-6 * max(1.0, n):
@@ -280,7 +333,7 @@ def parse_scenario(doc: dict, path: Path) -> Scenario:
             interface=c.get("interface", "auto"),
             parameters=dict(c.get("parameters", {})),
             start_values=dict(c.get("start_values", {})),
-            step_multiple=c.get("step_multiple", 1),
+            step_multiple=int(c.get("step_multiple", 1)),
             solver_step_s=c.get("solver_step_s"),
             description=c.get("description", ""),
         )
@@ -300,8 +353,9 @@ def parse_scenario(doc: dict, path: Path) -> Scenario:
         start_time_s=float(doc["start_time_s"]), stop_time_s=float(doc["stop_time_s"]),
         components=components, connections=connections, signals=signals,
         method=alg.get("method", "gauss-seidel"), step_s=float(alg.get("step_s", 1e-3)),
-        order=alg.get("order"), init_iterations=alg.get("init_iterations", 20),
-        record=record, decimation=rec.get("decimation", 1), plots=doc.get("plots"), raw=doc,
+        order=alg.get("order"), init_iterations=int(alg.get("init_iterations", 20)),
+        record=record, decimation=int(rec.get("decimation", 1)),
+        plots=[int(n) for n in doc["plots"]] if "plots" in doc else None, raw=doc,
     )
 
 
@@ -317,6 +371,17 @@ def apply_options(doc: dict, algorithm: str | None = None, step_s: float | None 
     if stop_time_s is not None:
         doc["stop_time_s"] = stop_time_s
     return doc
+
+
+def _check_options(path: Path, step_s: float | None, stop_time_s: float | None) -> None:
+    """The --step and --stop of the command line: finite numbers (argparse takes 'nan')."""
+    for option, value in (("--step", step_s), ("--stop", stop_time_s)):
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ScenarioError(path, option, f"{value!r} is not a finite number of seconds")
+        if option == "--step" and value <= 0:
+            raise ScenarioError(path, option, f"step {value} s is not positive")
 
 
 def apply_overrides(sc: Scenario, overrides: list[str] | dict | None) -> None:
@@ -338,6 +403,7 @@ def apply_overrides(sc: Scenario, overrides: list[str] | dict | None) -> None:
             except ValueError as e:
                 raise ScenarioError(sc.path, "--set", str(e)) from None
     for instance, variable, value in items:
+        check_values(value, sc.path, root=f"--set {instance}.{variable}")
         component = sc.components.get(instance)
         if component is None:
             raise ScenarioError(sc.path, f"--set {instance}.{variable}",
@@ -350,6 +416,8 @@ def scenario_from_document(doc: Any, path: Path, overrides=None, algorithm: str 
     """Check a scenario document (read from ``path``) and apply the run options."""
     if not isinstance(doc, dict):
         raise ScenarioError(path, "$", "a scenario must be a JSON object")
+    check_values(doc, path)
+    _check_options(path, step_s, stop_time_s)
     sc = parse_scenario(apply_options(doc, algorithm, step_s, stop_time_s), path)
     apply_overrides(sc, overrides)
     return sc

@@ -12,6 +12,8 @@ direct feedthrough (ModelStructure/Outputs dependencies).
 from __future__ import annotations
 
 import logging
+import math
+import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +24,8 @@ import fmpy
 from fmpy.model_description import ModelDescription, read_model_description
 
 from .errors import ScenarioError
-from .modeldesc import EXCHANGEABLE_KINDS, Variable, feedthrough, fmi_version, has_binary, read_variables
+from .modeldesc import (EXCHANGEABLE_KINDS, INTEGER_RANGES, Variable, feedthrough, fmi_version, has_binary,
+                        read_variables)
 from .scenario import ComponentSpec, Scenario, SignalSpec, VarRef
 
 log = logging.getLogger(__name__)
@@ -76,6 +79,8 @@ class System:
     order: list[str]  # Gauss-Seidel order (also the initialization sweep order)
     record: list[Variable]
     warnings: list[str] = field(default_factory=list)
+    #: a rough wall time of the run on this machine class [s] (see run_size)
+    expected_wall_s: float = 0.0
 
     def feeder_of(self, target: Variable) -> Connection | SignalFeed | None:
         for c in self.connections:
@@ -160,7 +165,33 @@ def _check_value_type(var: Variable, value: Any, file: Path, jp: str) -> Any:
     }.get(var.kind, False)
     if not ok:
         raise ScenarioError(file, jp, f"type mismatch: {var.ref} is {var.fmi_type}, got {value!r} ({type(value).__name__})")
-    return float(value) if var.kind == "real" else value
+    value = float(value) if var.kind == "real" else value
+    check_in_range(var, value, file, jp)
+    return value
+
+
+def range_problem(var: Variable, value: Any) -> str | None:
+    """Why value is outside what var declares (integer type range, enumeration items,
+    min and max), or None when it is inside."""
+    if var.kind == "integer":
+        low, high = INTEGER_RANGES.get(var.fmi_type, (-2**31, 2**31 - 1))
+        if not low <= value <= high:
+            return f"{value} does not fit {var.ref} ({var.fmi_type}, {low} to {high})"
+        if var.enumeration is not None and value not in var.enumeration:
+            return f"{value} is not one of the values {var.ref} declares (" + ", ".join(map(str, var.enumeration)) + ")"
+    if var.kind in ("real", "integer"):
+        if var.minimum is not None and value < var.minimum:
+            return f"{value:g} is below the minimum {var.minimum:g} {var.unit or ''} that {var.ref} declares".replace("  ", " ")
+        if var.maximum is not None and value > var.maximum:
+            return f"{value:g} is above the maximum {var.maximum:g} {var.unit or ''} that {var.ref} declares".replace("  ", " ")
+    return None
+
+
+def check_in_range(var: Variable, value: Any, file: Path, jp: str) -> None:
+    """Raise ScenarioError when value is outside what var declares (see range_problem)."""
+    problem = range_problem(var, value)
+    if problem:
+        raise ScenarioError(file, jp, problem)
 
 
 def _settable_as(var: Variable) -> str | None:
@@ -246,6 +277,12 @@ def _check_signal(sig: SignalSpec, components: dict[str, Component], file: Path)
                                 f"signal {sig.name} feeds {kind} input(s): interpolation must be 'step'")
     elif sig.kind == "constant" and isinstance(sig.value, bool):
         raise ScenarioError(file, f"{sig.json_path}.value", f"type mismatch: signal {sig.name} feeds Real input(s) and {sig.value!r} is a Boolean")
+    values = [sig.value] if sig.kind == "constant" else sig.values
+    for j, v in enumerate(values):
+        key = "value" if sig.kind == "constant" else f"values[{j}]"
+        for target in targets:
+            number = int(v) if kind == "integer" else v
+            check_in_range(target, number, file, f"{sig.json_path}.{key}")
     feed = SignalFeed(sig, targets, kind)
     if sig.kind == "track_table":
         jp = f"{sig.json_path}.position"
@@ -273,6 +310,78 @@ def _recorded_variables(sc: Scenario, components: dict[str, Component], file: Pa
         if var not in out:
             out.append(var)
     return out
+
+
+# ---------------------------------------------------------------------------------
+# size of the run
+
+#: Master cost of one component's communication step (set inputs, doStep, get
+#: outputs through ctypes) and cost of one ode5 sub-step inside our FMUs, fitted to
+#: runs of paper1 and paper2 (solver_step 0.25 ms and 10 us) on the shared 2-core
+#: development machine: an estimate for the warning, not a promise.
+SECONDS_PER_COMPONENT_STEP = 15e-6
+SECONDS_PER_SOLVER_STEP = 1.5e-6
+#: Warn above this expected wall time [s].
+SLOW_RUN_WARNING_S = 60.0
+#: The recording buffers may take at most this share of the physical memory
+#: (building the table and writing CSV need about as much again).
+MEMORY_SHARE = 0.4
+
+
+def physical_memory_bytes() -> int | None:
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # not on this platform
+        return None
+
+
+def _solver_step(comp: Component) -> float | None:
+    """The component's internal fixed step: its 'solver_step' setting or start value."""
+    for var, value in comp.settings:
+        if var.name == "solver_step":
+            return float(value)
+    var = comp.variables.get("solver_step")
+    if var is not None and var.kind == "real" and var.start is not None:
+        return float(var.start)
+    return None
+
+
+def run_size(sc: Scenario, components: dict[str, Component], n_recorded: int) -> tuple[int, int, int, float]:
+    """(base steps, FMU solver sub-steps, recorded rows, bytes of the recording) of a run."""
+    n_steps = sc.n_steps
+    sub_steps = 0
+    for comp in components.values():
+        solver_step = _solver_step(comp) if comp.interface == "cs" else comp.spec.solver_step_s
+        if solver_step and solver_step > 0:
+            h = comp.step_multiple * sc.step_s
+            sub_steps += math.ceil(h / solver_step - 1e-9) * (n_steps // comp.step_multiple)
+    n_rows = n_steps // sc.decimation + 2
+    return n_steps, sub_steps, n_rows, float(n_rows) * (n_recorded + 1) * 8
+
+
+def _check_run_size(sc: Scenario, components: dict[str, Component], n_recorded: int) -> tuple[float, list[str]]:
+    """Refuse a recording that cannot fit in memory; warn about a run that takes long.
+    Returns (expected wall time [s], warnings)."""
+    n_steps, sub_steps, n_rows, n_bytes = run_size(sc, components, n_recorded)
+    memory = physical_memory_bytes()
+    if memory and n_bytes > MEMORY_SHARE * memory:
+        raise ScenarioError(sc.path, "$.recording.decimation",
+                            f"recording {n_rows:.3g} rows of {n_recorded} variables needs {n_bytes / 2**30:.3g} GiB; "
+                            f"this machine has {memory / 2**30:.3g} GiB: record every n-th step (decimation), "
+                            "fewer variables, or a shorter run")
+    expected = (n_steps * len(components) * SECONDS_PER_COMPONENT_STEP + sub_steps * SECONDS_PER_SOLVER_STEP)
+    warnings = []
+    if expected > SLOW_RUN_WARNING_S:
+        warnings.append(f"a long run: {n_steps:.3g} communication steps of {sc.step_s:g} s and {sub_steps:.3g} FMU "
+                        f"solver sub-steps, expected to take about {_duration(expected)}")
+    return expected, warnings
+
+
+def _duration(seconds: float) -> str:
+    for unit, size in (("days", 86400), ("hours", 3600), ("minutes", 60)):
+        if seconds >= 2 * size:
+            return f"{seconds / size:.3g} {unit}"
+    return f"{seconds:.3g} s"
 
 
 # ---------------------------------------------------------------------------------
@@ -401,6 +510,7 @@ def build_system(sc: Scenario) -> System:
             mark_fed(t, f"{sig.json_path}.to[{i}]")
         signals.append(feed)
     record = _recorded_variables(sc, components, file)
+    expected_wall_s, size_warnings = _check_run_size(sc, components, len(record))
     names = list(components)
     if sc.order:
         order = _check_order(sc, names)
@@ -411,12 +521,13 @@ def build_system(sc: Scenario) -> System:
         "algebraic loop through direct feedthrough (" + " -> ".join(loop + loop[:1])
         + "): the master breaks it with a one-step delay"
         for loop in algebraic_loops(components, connections)]
+    warnings += size_warnings
     unconnected = [v.ref for comp in components.values() for v in comp.inputs() if v.ref not in fed]
     if unconnected:
         warnings.append("unconnected inputs (they keep their start values): " + ", ".join(unconnected))
     for w in warnings:
         log.warning("%s: %s", file, w)
-    return System(sc, components, connections, signals, order, record, warnings)
+    return System(sc, components, connections, signals, order, record, warnings, expected_wall_s)
 
 
 def parameter_values(system: System) -> dict[str, float]:

@@ -8,7 +8,7 @@ turned back into the scenario's signals by default. Every problem raises
 """
 from __future__ import annotations
 
-import hashlib
+import atexit
 import logging
 import math
 import os
@@ -43,30 +43,33 @@ def _where(el: etree._Element) -> str:
     return "/" + "/".join(reversed(parts))
 
 
-def extract_dir_for(path: Path) -> Path:
-    """A folder holding the unpacked SSP, reused while the archive is unchanged."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return Path(tempfile.gettempdir()) / "traction-cosim-ssp" / h.hexdigest()[:20]
+def private_unpack_dir() -> Path:
+    """A fresh folder for one SSP's unpacked members, readable by this user only
+    (``tempfile.mkdtemp`` creates it with mode 0700). Never a shared, predictable
+    cache: another user of the machine could plant FMUs there for a known archive.
+    The caller removes it (:func:`remove_unpack_dir`); it is also removed when the
+    process exits, for callers of :func:`load_ssp` who keep the document."""
+    folder = Path(tempfile.mkdtemp(prefix="traction-cosim-ssp-"))
+    atexit.register(shutil.rmtree, folder, True)
+    return folder
 
 
-def _unpack(path: Path, z: zipfile.ZipFile) -> Path:
-    dest = extract_dir_for(path)
-    marker = dest / ".complete"
-    if not marker.is_file():
-        tmp = Path(tempfile.mkdtemp(prefix="unpack-", dir=dest.parent if dest.parent.is_dir() else None))
-        z.extractall(tmp)
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        if dest.exists():
-            shutil.rmtree(dest, ignore_errors=True)
-        try:
-            os.replace(tmp, dest)
-        except OSError:  # another process won the race
-            shutil.rmtree(tmp, ignore_errors=True)
-        (dest / ".complete").touch()
-    return dest
+def remove_unpack_dir(folder: Path) -> None:
+    """Remove a folder made by :func:`private_unpack_dir` and everything in it."""
+    shutil.rmtree(folder, ignore_errors=True)
+
+
+def _unpack(z: zipfile.ZipFile, dest: Path) -> Path:
+    """Extract the archive into dest (zipfile drops absolute paths and '..' parts of
+    member names, so no member lands outside dest)."""
+    z.extractall(dest)
+    return dest.resolve()
+
+
+def _inside(folder: Path, relative: str) -> Path | None:
+    """folder/relative when it resolves inside folder (no '..' or link out), else None."""
+    candidate = (folder / relative).resolve()
+    return candidate if candidate.is_relative_to(folder) and candidate != folder else None
 
 
 def _parse_value(p: etree._Element, file: str, var, owner: str) -> Any:
@@ -244,10 +247,11 @@ def _as_signals(comp: _Comp, connections: list[tuple[str, str, str, str, Any]], 
     return signals, used
 
 
-def load_ssp(path: str | Path, signal_sources: str = "native") -> dict:
+def load_ssp(path: str | Path, signal_sources: str = "native", unpack_dir: str | Path | None = None) -> dict:
     """Read a System Structure Package into a scenario document (a dict that
-    :func:`orchestrator.scenario.scenario_from_document` accepts). The FMUs are unpacked into a
-    cache folder and referenced by absolute path.
+    :func:`orchestrator.scenario.scenario_from_document` accepts). The FMUs are unpacked into
+    ``unpack_dir`` (default: a fresh private folder, :func:`private_unpack_dir`, removed at
+    exit) and referenced by absolute path; every component source must resolve inside it.
 
     ``signal_sources``: ``"native"`` (default) turns SignalSource components into the
     scenario's signals (fed by the master, as in the scenario JSON); ``"fmu"`` keeps
@@ -280,7 +284,7 @@ def load_ssp(path: str | Path, signal_sources: str = "native") -> dict:
         errors = schema_errors(root)
         if errors:
             raise SspError(ssd_file, "/", "violates the SSP 1.0 schema: " + "; ".join(errors[:3]))
-        unpacked = _unpack(path, z)
+        unpacked = _unpack(z, Path(unpack_dir) if unpack_dir is not None else private_unpack_dir())
         return _document(root, z, ssd_file, unpacked, signal_sources, path)
 
 
@@ -312,14 +316,16 @@ def _read_component(el, z, file: str, unpacked: Path, names: set[str], taken: di
         raise SspError(file, where, f"a second component named {name!r}")
     if not name.isidentifier():
         raise SspError(file, where, f"component name {name!r} is not usable as an instance name (letters, digits, _)")
-    src = el.get("source")
+    src = el.get("source") or ""
     if src.startswith("./"):
         src = src[2:]
     if "://" in src or src.startswith("/"):
         raise SspError(file, where, f"source {src!r}: only FMUs inside the archive are supported")
     if src not in names:
         raise SspError(file, where, f"source {src!r} is not in the archive")
-    fmu = unpacked / src
+    fmu = _inside(unpacked, src)
+    if fmu is None:
+        raise SspError(file, where + "/@source", f"source {src!r} resolves outside the unpacked archive")
     md = _read_md(fmu, file, where)
     variables = read_variables(md, "")
     _check_connectors(el, name, fmu, variables, file)
@@ -409,7 +415,7 @@ def _component_entry(comp: _Comp, step: float, file: str) -> dict[str, Any]:
     return entry
 
 
-def _master_options(doc: dict, master, scen, step: float) -> None:
+def _master_options(doc: dict, master, scen, step: float, file: str) -> None:
     """algorithm, recording and plots of the document, from our annotations."""
     alg: dict[str, Any] = {"step_s": step}
     method = (master.get("method") if master is not None else None) or (scen.get("method") if scen is not None else None)
@@ -427,8 +433,11 @@ def _master_options(doc: dict, master, scen, step: float) -> None:
         rec["decimation"] = int(scen.get("decimation"))
     if rec:
         doc["recording"] = rec
-    if scen.get("plots"):
-        doc["plots"] = [int(p) for p in scen.get("plots").split()]
+    if scen.get("plots") is not None:  # "" is no figures
+        try:
+            doc["plots"] = [int(p) for p in scen.get("plots").split()]
+        except ValueError:
+            raise SspError(file, _where(scen) + "/@plots", f"plots {scen.get('plots')!r} are not figure numbers") from None
 
 
 def _document(root, z, file: str, unpacked: Path, signal_sources: str, path: Path) -> dict:
@@ -468,7 +477,7 @@ def _document(root, z, file: str, unpacked: Path, signal_sources: str, path: Pat
     doc["connections"] = [f"{a}.{ac} -> {b}.{bc}" for i, (a, ac, b, bc, _) in enumerate(connections) if i not in dropped]
     if signals:
         doc["signals"] = signals
-    _master_options(doc, master, scen, step)
+    _master_options(doc, master, scen, step, file)
     return doc
 
 def parameter_set_for_fmpy(path: str | Path) -> Any:

@@ -304,7 +304,7 @@ def plot_figures(df: pd.DataFrame, out_dir: Path, figures: list[int] | None = No
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
-    for number in figures or sorted(FIGURE_FILES):
+    for number in (sorted(FIGURE_FILES) if figures is None else figures):  # [] means no figures
         fn = getattr(figs, f"fig{number}")
         if not figs.needs_met(fn):
             log.info("figure %d skipped: its variables are not recorded", number)
