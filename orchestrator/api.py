@@ -9,13 +9,17 @@ results, the traction KPIs and figures, and SSP together.
 from __future__ import annotations
 
 import logging
+import os
+import tempfile
 from pathlib import Path
 
+from .adapters import FmuFactory
+from .errors import FMULoadError, ScenarioError
 from .master import Master
-from .report import write_run_report
+from .report import read_manifest, write_run_report
 from .results import Result, build_dataframe, run_summary, write_results
 from .scenario import Scenario, load_scenario, resolve_scenario_path, scenario_from_document
-from .ssp.reader import load_ssp
+from .ssp.reader import load_ssp, private_unpack_dir, remove_unpack_dir
 from .ssp.writer import write_ssp
 from .system import System, build_system, parameter_values
 from .traction.kpis import traction_kpis
@@ -33,23 +37,106 @@ def load(scenario: str | Path | dict | Scenario, overrides: list[str] | dict | N
     if not isinstance(scenario, dict):
         path = resolve_scenario_path(scenario)
         if path.suffix.lower() == ".ssp":
-            return scenario_from_document(load_ssp(path), path, overrides, algorithm, step_s, stop_time_s)
+            # a private folder per load, removed by release() (or at exit)
+            unpack_dir = private_unpack_dir()
+            try:
+                sc = scenario_from_document(load_ssp(path, unpack_dir=unpack_dir), path, overrides, algorithm,
+                                            step_s, stop_time_s)
+            except BaseException:
+                remove_unpack_dir(unpack_dir)
+                raise
+            sc.temporary_dirs.append(unpack_dir)
+            return sc
     return load_scenario(scenario, overrides=overrides, algorithm=algorithm, step_s=step_s,
                          stop_time_s=stop_time_s)
+
+
+def release(scenario: Scenario) -> None:
+    """Remove the temporary folders a loaded scenario holds (an unpacked .ssp)."""
+    for folder in scenario.temporary_dirs:
+        remove_unpack_dir(folder)
+    scenario.temporary_dirs.clear()
 
 
 def prepare(scenario: str | Path | dict | Scenario, overrides: list[str] | dict | None = None,
             algorithm: str | None = None, step_s: float | None = None,
             stop_time_s: float | None = None) -> System:
-    """Load a scenario and check it against its FMUs; raises ScenarioError."""
-    return build_system(load(scenario, overrides, algorithm, step_s, stop_time_s))
+    """Load a scenario and check it against its FMUs; raises ScenarioError. An
+    ``.ssp`` stays unpacked until :func:`release` (``release(system.scenario)``) or exit."""
+    sc = load(scenario, overrides, algorithm, step_s, stop_time_s)
+    try:
+        return build_system(sc)
+    except BaseException:
+        release(sc)
+        raise
+
+
+def check_loadable(system: System) -> None:
+    """Load each FMU's binary, instantiate it and free it: a binary that cannot be
+    loaded (missing, truncated, for another platform) or that refuses to instantiate
+    (a GUID that does not match) raises ScenarioError naming the component."""
+    for name, comp in system.components.items():
+        factory = FmuFactory(start_s=system.scenario.start_time_s)
+        try:
+            factory.open(comp).free()
+        except FMULoadError as e:
+            raise ScenarioError(system.scenario.path, f"$.components.{name}.fmu", f"{e.what}: {e.problem}") from None
+        finally:
+            factory.close()
 
 
 def validate(scenario: str | Path | dict, overrides: list[str] | dict | None = None,
-             algorithm: str | None = None, step_s: float | None = None) -> list[str]:
-    """Check a scenario without running it. Returns the warnings (e.g. unconnected
-    inputs); raises :class:`~orchestrator.errors.ScenarioError` on the first error."""
-    return prepare(scenario, overrides, algorithm, step_s).warnings
+             algorithm: str | None = None, step_s: float | None = None,
+             stop_time_s: float | None = None) -> list[str]:
+    """Check a scenario without running it: against the schema, its FMUs' model
+    descriptions, the size of the run, and that every FMU loads and instantiates.
+    Returns the warnings (e.g. unconnected inputs); raises
+    :class:`~orchestrator.errors.ScenarioError` on the first error."""
+    system = prepare(scenario, overrides, algorithm, step_s, stop_time_s)
+    try:
+        check_loadable(system)
+        return system.warnings
+    finally:
+        release(system.scenario)
+
+
+def check_out_dir(out_dir: Path, scenario_file: Path) -> None:
+    """Create the output folder and make sure a file can be written in it: a path that
+    is a file, under a file, or in a folder this user cannot write raises ScenarioError
+    before anything runs."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ScenarioError(scenario_file, "--out", f"{out_dir} is a file, not a folder")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        handle, probe = tempfile.mkstemp(prefix=".write-test-", dir=out_dir)
+        os.close(handle)
+        os.unlink(probe)
+    except OSError as e:
+        raise ScenarioError(scenario_file, "--out", f"cannot write results into {out_dir}: {e.strerror}") from None
+
+
+def remove_previous_run(out_dir: Path) -> None:
+    """Remove the files an earlier run wrote into out_dir (listed in its run.json,
+    and run.json itself), so the folder holds one run only. Files the run did not
+    write, and anything outside the folder, are left alone."""
+    manifest = read_manifest(out_dir)
+    if manifest is None:
+        return
+    owned = [name for name in manifest.get("files", []) if isinstance(name, str)]
+    for name in owned + ["run.json", "report.html"]:
+        path = out_dir / name
+        if path.parent == out_dir and path.is_file() and not path.is_symlink():
+            path.unlink()
+
+
+def _write_outputs(out_dir: Path, system: System, result: Result, df, summary, units, plots: bool, params) -> None:
+    remove_previous_run(out_dir)
+    result.out_dir = out_dir
+    result.files = write_results(out_dir, df, summary, units)
+    if plots and len(df) > 1:
+        from .traction.figures import plot_all  # matplotlib only when drawing
+        result.files += plot_all(df, out_dir, system.scenario, summary, params)
+    result.files += write_run_report(out_dir, system, result)
 
 
 def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
@@ -59,15 +146,24 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
         fmu_logging: bool = False) -> Result:
     """Run a scenario (a built-in name such as ``"paper1"``, a path, or a dict).
 
-    Everything is checked first: a bad scenario raises ScenarioError and writes
-    nothing. With ``out_dir``, the table (CSV, Parquet), ``summary.json`` and the
-    plots are written there. A run that stops early (FMU error, NaN) returns a Result
-    with ``complete=False`` and its ``error``; the files are marked INCOMPLETE.
+    Everything is checked first: a bad scenario or an output folder that cannot be
+    written raises ScenarioError and writes nothing. With ``out_dir``, the table (CSV,
+    Parquet), ``summary.json``, the plots and the report are written there, after the
+    files of an earlier run in that folder are removed. A run that stops early (FMU
+    error, NaN, Ctrl-C or SIGTERM: ``interrupted_by``) returns a Result with
+    ``complete=False`` and its ``error``; the files are marked INCOMPLETE. If writing
+    fails anyway, the files go to a new folder in the temporary folder instead
+    (``out_dir``, with ``write_error`` saying why).
     ``overrides``: ``["motor_1.Rq=0.1128", ...]`` or ``{"motor_1.Rq": 0.1128}``.
     """
     system = prepare(scenario, overrides, algorithm, step_s, stop_time_s)
     sc = system.scenario
-    data = Master(system, logging_on=fmu_logging).run(progress=progress, timing=timing)
+    try:
+        if out_dir is not None:
+            check_out_dir(Path(out_dir), sc.path)
+        data = Master(system, logging_on=fmu_logging).run(progress=progress, timing=timing)
+    finally:
+        release(sc)
     df = build_dataframe(data)
     params = parameter_values(system)
     summary = run_summary(data, sc.name, sc.method, sc.step_s)
@@ -75,14 +171,17 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
     if timing:
         summary["fmu_step_time_s"] = data.fmu_step_time_s
     result = Result(scenario=sc.name, data=df, summary=summary, complete=data.complete,
-                    error=data.error, warnings=list(system.warnings), units=data.units)
+                    error=data.error, warnings=list(system.warnings), units=data.units,
+                    interrupted_by=data.interrupted_by)
     if out_dir is not None:
-        result.out_dir = Path(out_dir)
-        result.files = write_results(out_dir, df, summary, data.units)
-        if plots and len(df) > 1:
-            from .traction.figures import plot_all  # matplotlib only when drawing
-            result.files += plot_all(df, Path(out_dir), sc, summary, params)
-        result.files += write_run_report(out_dir, system, result)
+        try:
+            _write_outputs(Path(out_dir), system, result, df, summary, data.units, plots, params)
+        except OSError as e:
+            # keep the run: write it where it can be written, and say where
+            fallback = Path(tempfile.mkdtemp(prefix=f"traction-cosim-{Path(out_dir).name}-"))
+            result.write_error = f"writing into {out_dir} failed ({e}); the results are in {fallback}"
+            log.error("%s", result.write_error)
+            _write_outputs(fallback, system, result, df, summary, data.units, plots, params)
     return result
 
 
@@ -96,4 +195,7 @@ def export_ssp(scenario, out_path: str | Path, overrides: list[str] | dict | Non
     connector unless ``unconnected_inputs`` (see :func:`orchestrator.ssp.writer.build_ssd`).
     Returns the .ssp path."""
     system = prepare(scenario, overrides, algorithm, step_s, stop_time_s)
-    return write_ssp(system, out_path, unconnected_inputs)
+    try:
+        return write_ssp(system, out_path, unconnected_inputs)
+    finally:
+        release(system.scenario)

@@ -10,8 +10,10 @@
 
 SCENARIO is a built-in scenario name (see ``list``), a path to a scenario JSON, or a
 System Structure Package (.ssp, e.g. one written by ``export-ssp``).
-Exit codes: 0 success, 1 the run stopped early (results marked INCOMPLETE),
-2 a bad scenario or command line (nothing written).
+Exit codes: 0 success, 1 the run stopped early (results marked INCOMPLETE) or its
+files had to go to a fallback folder, 2 a bad scenario, option or output folder
+(nothing written), 130 / 143 the run was stopped by SIGINT (Ctrl-C) / SIGTERM (what
+it recorded is written, marked INCOMPLETE).
 A run with --out writes report.html there too: one self-contained page to share.
 """
 from __future__ import annotations
@@ -51,7 +53,8 @@ def _cmd_list(args: argparse.Namespace) -> int:
 def _cmd_validate(args: argparse.Namespace) -> int:
     from .api import validate
 
-    warnings = validate(args.scenario, overrides=args.set, algorithm=args.algorithm, step_s=args.step)
+    warnings = validate(args.scenario, overrides=args.set, algorithm=args.algorithm, step_s=args.step,
+                        stop_time_s=args.stop)
     # the warnings themselves went to the log (stderr)
     print(f"{args.scenario}: OK" + (f" ({len(warnings)} warning(s))" if warnings else ""))
     return EXIT_OK
@@ -63,10 +66,12 @@ def _default_out_dir(scenario: str) -> Path:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from .api import run
+    from .interruption import SIGNAL_EXIT_BASE, stop_on_signals
 
     out = Path(args.out) if args.out else _default_out_dir(args.scenario)
-    result = run(args.scenario, out_dir=out, overrides=args.set, algorithm=args.algorithm, step_s=args.step,
-                 stop_time_s=args.stop, plots=not args.no_plots, progress=not args.quiet)
+    with stop_on_signals():  # Ctrl-C / SIGTERM end the run; what it recorded is written
+        result = run(args.scenario, out_dir=out, overrides=args.set, algorithm=args.algorithm, step_s=args.step,
+                     stop_time_s=args.stop, plots=not args.no_plots, progress=not args.quiet)
     s = result.summary
     if not args.quiet:
         keys = ["distance_m", "top_speed_m_s", "time_to_standstill_s", "energy_from_line_J",
@@ -77,11 +82,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 print(f"{k:<36} {s[k]:.6g}")
         for cond, st in (s.get("slip_by_rail_condition") or {}).items():
             print(f"slip[{cond}]".ljust(37) + json.dumps({k: round(v, 5) for k, v in st.items()}))
-        print(f"results in {out}/")
+        print(f"results in {result.out_dir}/")
+    if result.write_error:
+        print(f"error: {result.write_error}", file=sys.stderr)
+    if result.interrupted_by is not None:
+        print(f"error: run incomplete: {result.error}; results so far in {result.out_dir}/", file=sys.stderr)
+        return SIGNAL_EXIT_BASE + result.interrupted_by
     if not result.complete:
         print(f"error: run incomplete: {result.error}", file=sys.stderr)
         return EXIT_RUN_FAILED
-    return EXIT_OK
+    return EXIT_RUN_FAILED if result.write_error else EXIT_OK
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -129,6 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     v = sub.add_parser("validate", help="check a scenario against its FMUs without running it")
     _add_scenario_options(v)
+    v.add_argument("--stop", type=float, metavar="T", help="stop time [s] of the run to check (default: the scenario's)")
     v.set_defaults(func=_cmd_validate)
 
     ls = sub.add_parser("list", help="list the built-in scenarios and FMUs with their variables, "

@@ -7,6 +7,9 @@
 * :class:`FMULoadError`: an FMU could not be unpacked, loaded or instantiated (a
   SimulationError at the start time, naming the component).
 
+* :class:`Interrupted`: SIGINT or SIGTERM asked the run to stop; the master ends it
+  like a SimulationError (results kept, marked incomplete, with the time reached).
+
 Anything else raised during a run is a bug of this package and propagates as one.
 """
 from __future__ import annotations
@@ -34,3 +37,11 @@ class SimulationError(RuntimeError):
 
 class FMULoadError(SimulationError):
     """An FMU could not be unpacked, loaded or instantiated for a component."""
+
+
+class Interrupted(Exception):
+    """A signal (SIGINT, SIGTERM) asked the running simulation to stop."""
+
+    def __init__(self, signal_number: int):
+        self.signal_number = signal_number
+        super().__init__(f"stop requested by signal {signal_number}")

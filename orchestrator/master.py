@@ -30,14 +30,16 @@ from __future__ import annotations
 
 import logging
 import math
+import signal
 import time
 from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
+from . import interruption
 from .adapters import FmuFactory, Instance, InstanceFactory
-from .errors import SimulationError
+from .errors import Interrupted, SimulationError
 from .exchange import BUFFER_DTYPES, ExchangeLayout, build_layout
 from .modeldesc import EXCHANGEABLE_KINDS
 from .progress import progress_meter
@@ -46,6 +48,13 @@ from .signals import SignalWriter, signal_writers, write_signals
 from .system import System
 
 log = logging.getLogger(__name__)
+
+#: Wall time of one chunk of steps: how late the run reacts to a stop request.
+CHUNK_WALL_S = 0.1
+#: Show the progress bar on runs expected to take longer than this [s] or on runs
+#: of at least BAR_MIN_STEPS steps.
+BAR_AFTER_S = 3.0
+BAR_MIN_STEPS = 20000
 
 
 @dataclass
@@ -278,30 +287,45 @@ class Master:
         wall0 = time.perf_counter()
         step_engine = engine or PYTHON_ENGINES[sc.method]
         fmu_time = [0.0] if timing else None
-        error = None
+        error, interrupted_by = None, None
         stepping = None
         try:
             self.initialize()
             stepping = self.prepare_stepping(fmu_time)
             stepping.record(sc.start_time_s)
-            self._step_all(stepping, step_engine, progress)
+            self._step_all(stepping, step_engine, progress, self.system.expected_wall_s)
         except SimulationError as e:
             error = str(e)
             log.error("run stopped: %s", error)
+        except (Interrupted, KeyboardInterrupt) as e:  # KeyboardInterrupt: Ctrl-C without stop_on_signals
+            interrupted_by = e.signal_number if isinstance(e, Interrupted) else signal.SIGINT
+            t = sc.start_time_s + (stepping.k_done if stepping is not None else 0) * sc.step_s
+            error = (f"interrupted by {interruption.signal_name(interrupted_by)} at t = {t:.6g} s "
+                     f"(stop time {sc.stop_time_s:g} s)")
+            log.error("run stopped: %s", error)
         finally:
             self.cleanup()
-        return self._run_data(stepping, error, time.perf_counter() - wall0, fmu_time)
+        data = self._run_data(stepping, error, time.perf_counter() - wall0, fmu_time)
+        data.interrupted_by = interrupted_by
+        return data
 
     @staticmethod
-    def _step_all(stepping: Stepping, engine: Engine, progress: bool) -> None:
-        """All base steps, in chunks of 1/200 of the run when a progress bar is shown."""
+    def _step_all(stepping: Stepping, engine: Engine, progress: bool, expected_wall_s: float = 0.0) -> None:
+        """All base steps, in chunks of about CHUNK_WALL_S of wall time (1/200 of the
+        run at most when a progress bar is shown); between chunks a stop request
+        (SIGINT/SIGTERM, :mod:`orchestrator.interruption`) ends the run."""
         n_steps = stepping.n_steps
-        # short runs (under 20 000 steps) show no display
+        show_bar = progress and (n_steps >= BAR_MIN_STEPS or expected_wall_s > BAR_AFTER_S)
         bar = progress_meter(n_steps, "step", "simulating", time_per_unit_s=stepping.step_s,
-                             start_time_s=stepping.start_s) if progress and n_steps >= 20000 else None
-        chunk = max(1, n_steps // 200) if bar is not None else n_steps
+                             start_time_s=stepping.start_s) if show_bar else None
+        wall_per_step = expected_wall_s / n_steps if expected_wall_s > 0 else 5e-5
+        chunk = max(1, min(n_steps, int(CHUNK_WALL_S / wall_per_step)))
+        if bar is not None:
+            chunk = min(chunk, max(1, n_steps // 200))
         try:
             for k in range(0, n_steps, chunk):
+                if interruption.requested() is not None:
+                    raise Interrupted(interruption.requested())
                 k_end = min(n_steps, k + chunk)
                 engine(stepping, k, k_end)
                 if bar is not None:

@@ -36,6 +36,7 @@ class RunData:
     fmu_step_time_s: float | None = None
     units: dict[str, str] = field(default_factory=dict)
     descriptions: dict[str, str] = field(default_factory=dict)
+    interrupted_by: int | None = None  # the signal number that stopped the run early
 
 
 @dataclass
@@ -51,6 +52,9 @@ class Result:
     files: list[Path] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     units: dict[str, str] = field(default_factory=dict)
+    interrupted_by: int | None = None  # the signal number (SIGINT, SIGTERM) that stopped the run
+    #: why the files are not in the folder asked for (out_dir is then a fallback folder)
+    write_error: str | None = None
 
     def __getitem__(self, column: str) -> pd.Series:
         return self.data[column]
@@ -73,6 +77,7 @@ def run_summary(run: RunData, scenario_name: str, method: str, step_s: float) ->
         "start_time_s": float(t[0]) if len(t) else None,
         "end_time_s": float(t[-1]) if len(t) else None,
         "macro_steps": run.steps_done,
+        "interrupted_by_signal": run.interrupted_by,
         "wall_time_s": run.wall_time_s,
         "real_time_factor": (float(t[-1] - t[0]) / run.wall_time_s) if len(t) > 1 and run.wall_time_s > 0 else None,
     }

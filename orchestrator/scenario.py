@@ -110,6 +110,8 @@ class Scenario:
     decimation: int = 1
     plots: list[int] | None = None
     raw: dict = field(default_factory=dict, repr=False)
+    #: folders made for this scenario (an unpacked .ssp), removed by api.release
+    temporary_dirs: list[Path] = field(default_factory=list, repr=False)
 
     @property
     def n_steps(self) -> int:

@@ -21,7 +21,7 @@ PACKAGE = ROOT / "orchestrator"
 #: modules of its own package (e.g. traction.kpis -> traction.columns); a name
 #: ending in "." stands for a whole package.
 LAYERS = [
-    ["errors", "fmus", "modeldesc"],                 # leaves
+    ["errors", "fmus", "modeldesc", "interruption"],  # leaves
     ["scenario", "results", "progress"],             # JSON -> Scenario; generic results
     ["system", "traction.", "listing"],              # build + check; railway KPIs and figures; listings
     ["exchange"],                                    # buffer layout of a built system

@@ -43,6 +43,7 @@ class Fmi2Instance:
         self.c = self.fmu.component
         self.f = self.fmu._functions  # raw ctypes pointers, argtypes set by fmpy
         self.time = 0.0
+        self.initialized = False
 
     def check(self, status: int, call: str, t: float) -> None:
         check_status(self.name, self.logs, status, call, t)
@@ -71,9 +72,13 @@ class Fmi2Instance:
 
     def exit_initialization(self, t: float) -> None:
         self.check(self.f["fmi2ExitInitializationMode"](self.c), "fmi2ExitInitializationMode", t)
+        self.initialized = True
 
     def terminate(self) -> None:
-        self.f["fmi2Terminate"](self.c)
+        # fmi2Terminate is not allowed before initialization ended (an instance that
+        # failed to initialize is only freed)
+        if self.initialized:
+            self.f["fmi2Terminate"](self.c)
 
     def free(self) -> None:
         if self.c is not None:

@@ -47,6 +47,7 @@ class Fmi3CoSimulation:
         self.f = self.fmu._functions
         self._flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), c_double())
         self.time = 0.0
+        self.initialized = False
 
     def check(self, status: int, call: str, t: float) -> None:
         check_status(self.name, self.logs, status, call, t)
@@ -71,9 +72,13 @@ class Fmi3CoSimulation:
 
     def exit_initialization(self, t: float) -> None:
         self.check(self.f["fmi3ExitInitializationMode"](self.c), "fmi3ExitInitializationMode", t)
+        self.initialized = True
 
     def terminate(self) -> None:
-        self.f["fmi3Terminate"](self.c)
+        # fmi3Terminate is not allowed before initialization ended (an instance that
+        # failed to initialize is only freed)
+        if self.initialized:
+            self.f["fmi3Terminate"](self.c)
 
     def free(self) -> None:
         if self.c is not None:
