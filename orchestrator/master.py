@@ -300,6 +300,8 @@ class Master:
         except (Interrupted, KeyboardInterrupt) as e:  # KeyboardInterrupt: Ctrl-C without stop_on_signals
             interrupted_by = e.signal_number if isinstance(e, Interrupted) else signal.SIGINT
             t = sc.start_time_s + (stepping.k_done if stepping is not None else 0) * sc.step_s
+            if isinstance(e, Interrupted) and stepping is not None and stepping.times[stepping.row - 1] < t:
+                stepping.record(t)  # stopped between chunks: the values at t are consistent, keep them
             error = (f"interrupted by {interruption.signal_name(interrupted_by)} at t = {t:.6g} s "
                      f"(stop time {sc.stop_time_s:g} s)")
             log.error("run stopped: %s", error)

@@ -126,12 +126,56 @@ def feedthrough(md: ModelDescription) -> dict[str, set[str]]:
     return out
 
 
+def binary_member(md: ModelDescription, model_identifier: str) -> str:
+    """The archive member holding the shared library for this platform."""
+    folder = fmpy.platform_tuple if md.fmiMajorVersion == 3 else fmpy.platform
+    return f"binaries/{folder}/{model_identifier}{fmpy.sharedLibraryExtension}"
+
+
 def has_binary(fmu_path: Path, md: ModelDescription, model_identifier: str) -> bool:
     """Whether the archive holds the shared library of this interface for this platform."""
     with zipfile.ZipFile(fmu_path) as archive:
         names = set(archive.namelist())
-    folder = fmpy.platform_tuple if md.fmiMajorVersion == 3 else fmpy.platform
-    return f"binaries/{folder}/{model_identifier}{fmpy.sharedLibraryExtension}" in names
+    return binary_member(md, model_identifier) in names
+
+
+#: ELF e_machine of the Linux platforms fmpy knows
+_ELF_MACHINES = {"x86_64-linux": 62, "aarch64-linux": 183}
+
+
+def elf_problem(binary: bytes) -> str | None:
+    """Why a Linux shared library cannot be loaded here without trying (not ELF, not
+    64-bit little-endian, another machine, or a segment beyond the end of the file:
+    a truncated library maps pages past its end, and touching them kills the process
+    with SIGBUS), or None. Other platforms' libraries are not inspected."""
+    if not fmpy.platform_tuple.endswith("-linux"):
+        return None
+    if binary[:4] != b"\x7fELF":
+        kind = "a Windows DLL" if binary[:2] == b"MZ" else "a macOS library" if binary[:4] in (
+            b"\xcf\xfa\xed\xfe", b"\xca\xfe\xba\xbe") else "not a shared library"
+        return f"the {fmpy.platform_tuple} binary is {kind}"
+    if len(binary) < 64 or binary[4] != 2 or binary[5] != 1:
+        return "the binary is not a 64-bit little-endian ELF file"
+    machine = int.from_bytes(binary[18:20], "little")
+    expected = _ELF_MACHINES.get(fmpy.platform_tuple)
+    if expected is not None and machine != expected:
+        return f"the binary is for another processor (ELF machine {machine}, this is {fmpy.platform_tuple})"
+    phoff = int.from_bytes(binary[32:40], "little")
+    phentsize, phnum = int.from_bytes(binary[54:56], "little"), int.from_bytes(binary[56:58], "little")
+    if phoff + phentsize * phnum > len(binary):
+        return "the binary is truncated (its program headers end after the file)"
+    for i in range(phnum):
+        header = binary[phoff + i * phentsize: phoff + (i + 1) * phentsize]
+        offset, size = int.from_bytes(header[8:16], "little"), int.from_bytes(header[32:40], "little")
+        if offset + size > len(binary):
+            return f"the binary is truncated ({len(binary)} bytes; a segment ends at byte {offset + size})"
+    return None
+
+
+def binary_problem(fmu_path: Path, md: ModelDescription, model_identifier: str) -> str | None:
+    """Why the FMU's binary for this platform cannot be loaded (see elf_problem), or None."""
+    with zipfile.ZipFile(fmu_path) as archive:
+        return elf_problem(archive.read(binary_member(md, model_identifier)))
 
 
 def fmi_version(fmu_path: Path) -> str:

@@ -221,7 +221,7 @@ def check_values(doc: Any, file: str | Path, root: str = "$") -> None:
         elif isinstance(node, float) and not math.isfinite(node):
             raise ScenarioError(file, json_path, f"{node} is not a finite number")
         elif isinstance(node, int) and not isinstance(node, bool) and abs(node) > MAX_INTEGER:
-            raise ScenarioError(file, json_path, f"integer {node:.6g} is out of range (at most 64 bits)")
+            raise ScenarioError(file, json_path, f"integer of {len(str(abs(node)))} digits is out of range (at most 64 bits)")
 
 
 def parse_varref(text: str, file: Path, json_path: str) -> VarRef:
@@ -287,8 +287,9 @@ def _check_times(doc: dict, file: Path) -> None:
     step = doc.get("algorithm", {}).get("step_s", 1e-3)
     n = span / step
     if not n <= MAX_STEPS:
+        count = f"{n:.3g} steps" if math.isfinite(n) else "more steps than a float can count"
         raise ScenarioError(file, "$.algorithm.step_s",
-                            f"the run ({span:g} s) in steps of {step:g} s is {n:.3g} steps; at most {MAX_STEPS:.0e} "
+                            f"the run ({span:g} s) in steps of {step:g} s is {count}; at most {MAX_STEPS:.0e} "
                             "are allowed (more would take days)")
     if n < 1:
         raise ScenarioError(file, "$.algorithm.step_s", f"step {step} s is longer than the run ({stop - start} s)")

@@ -24,8 +24,8 @@ import fmpy
 from fmpy.model_description import ModelDescription, read_model_description
 
 from .errors import ScenarioError
-from .modeldesc import (EXCHANGEABLE_KINDS, INTEGER_RANGES, Variable, feedthrough, fmi_version, has_binary,
-                        read_variables)
+from .modeldesc import (EXCHANGEABLE_KINDS, INTEGER_RANGES, Variable, binary_problem, feedthrough, fmi_version,
+                        has_binary, read_variables)
 from .scenario import ComponentSpec, Scenario, SignalSpec, VarRef
 
 log = logging.getLogger(__name__)
@@ -135,6 +135,10 @@ def read_component(spec: ComponentSpec, file: Path) -> Component:
         )
     if md.fmiMajorVersion == 3 and interface == "me":
         raise ScenarioError(file, jp, f"{spec.fmu_path.name}: FMI 3.0 Model Exchange is not supported; use its Co-Simulation interface")
+    model_identifier = (md.coSimulation if interface == "cs" else md.modelExchange).modelIdentifier
+    problem = binary_problem(spec.fmu_path, md, model_identifier)
+    if problem:
+        raise ScenarioError(file, jp, f"{spec.fmu_path.name} cannot be loaded: {problem}")
     variables = read_variables(md, spec.name)
     return Component(spec.name, spec, md, md.fmiMajorVersion, interface, variables, feedthrough(md))
 
