@@ -162,7 +162,7 @@ def _schema_error_message(err: jsonschema.ValidationError) -> tuple[str, str]:
     if err.validator == "oneOf" and isinstance(err.instance, dict) and err.context:
         branches = {"constant": 0, "time_table": 1, "track_table": 2}
         declared = err.instance.get("type")
-        if declared in branches:
+        if isinstance(declared, str) and declared in branches:
             sub = [e for e in err.context if e.relative_schema_path[0] == branches[declared]]
             if sub:
                 return _schema_error_message(jsonschema.exceptions.best_match(sub))

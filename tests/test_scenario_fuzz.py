@@ -1,0 +1,159 @@
+"""A seeded scenario fuzzer: the shipped scenarios, mutated structurally (deleted keys,
+wrong types, non-finite and huge numbers, empty and duplicated lists, unicode, deep
+nesting, long strings), each run through the command line in this process.
+
+Every outcome must be one of:
+* a complete run (exit 0, results.csv and a summary saying complete), or
+* a refusal: exit 2, one ``error:`` line naming the file and a JSON path (``$...``)
+  or the option at fault, and no output folder.
+Never a traceback (an exception out of ``main``), never a hang: stop times are cut
+to 20 steps, and a mutated scenario that the checks expect to run for more than a few
+seconds is validated, not run (its long-run warning is checked instead).
+
+Exit 1 is accepted in one case only, counted apart and rare: the scenario passed
+every check, and the FMU refused a value at run time for a reason its model
+description cannot declare: VehicleDynamics' ``curve_radius`` must be 0 or above
+30 m (Eq 9), so a curve table interpolated linearly from 0 to 60 m passes through
+0.4 mm; a field current start value of 1e308 A is inside its declared range [0, inf)
+and overflows in the first step. The error must then name the component, the FMI
+call or variable, and the simulation time.
+"""
+from __future__ import annotations
+
+import json
+import random
+import re
+import time
+from pathlib import Path
+
+import pytest
+
+from orchestrator.api import prepare, release
+from orchestrator.cli import main as cli_main
+from orchestrator.errors import ScenarioError
+from orchestrator.scenario import builtin_scenarios
+
+SEED = 20261215
+CASES = 400
+TIME_BUDGET_S = 120.0  # the whole fuzz run; about 40 s on the development machine
+LONG_RUN_S = 5.0
+#: "error: run incomplete: vehicle: fmi2Set (inputs) at t = 0.001 s: returned Error: ... 'curve_radius' ..."
+FMU_REFUSAL = re.compile(r"^error: run incomplete: \w+: \w.* at t = [0-9.e+-]+ s: returned Error: .*'\w+'", re.M)
+
+HOSTILE_VALUES = [
+    float("nan"), float("inf"), -float("inf"), 1e308, -1e308, 10**30, 2**63, -(2**63) - 1,
+    0, -1, 1.5, 1e-300, True, False, None, "", "é" * 3, "\u202e\u0000x", "x" * 10000,
+    [], {}, [1, 2, 3], {"a": 1}, "PowerSupply", "vehicle.v -> controller.v",
+]
+
+
+def nested(depth: int) -> list:
+    value: list = []
+    for _ in range(depth):
+        value = [value]
+    return value
+
+
+def nodes(doc, path=()):
+    """Every (path, node) of a JSON document, the root first."""
+    yield path, doc
+    if isinstance(doc, dict):
+        for key, value in doc.items():
+            yield from nodes(value, path + (key,))
+    elif isinstance(doc, list):
+        for i, value in enumerate(doc):
+            yield from nodes(value, path + (i,))
+
+
+def parent_of(doc, path):
+    for part in path[:-1]:
+        doc = doc[part]
+    return doc
+
+
+def mutate(doc: dict, rng: random.Random) -> str:
+    """Apply one structural mutation in place; returns what it did."""
+    candidates = [(p, n) for p, n in nodes(doc) if p]
+    path, node = rng.choice(candidates)
+    parent, last = parent_of(doc, path), path[-1]
+    kind = rng.choice(["delete", "replace", "replace", "empty", "duplicate", "unicode-key", "deep", "long"])
+    if kind == "delete":
+        del parent[last]
+    elif kind == "replace":
+        parent[last] = rng.choice(HOSTILE_VALUES)
+    elif kind == "empty":
+        parent[last] = [] if isinstance(node, list) else {} if isinstance(node, dict) else ""
+    elif kind == "duplicate" and isinstance(node, list) and node:
+        node.append(node[rng.randrange(len(node))])
+    elif kind == "duplicate" and isinstance(parent, list):
+        parent.insert(last, node)
+    elif kind == "unicode-key" and isinstance(node, dict):
+        node[rng.choice(["ümlaut", "名前", "a\u0301", "\U0001f682", "x" * 300])] = rng.choice(HOSTILE_VALUES)
+    elif kind == "deep":
+        parent[last] = nested(rng.choice([40, 200]))  # twice 200 stays inside json's recursion limit
+    else:
+        parent[last] = (node * 2000) if isinstance(node, str) and node else "y" * rng.choice([300, 5000])
+    return f"{kind} at {'.'.join(map(str, path))}"
+
+
+def short(doc: dict) -> dict:
+    """The scenario cut to 20 communication steps."""
+    step = doc.get("algorithm", {}).get("step_s", 1e-3)
+    doc["stop_time_s"] = doc.get("start_time_s", 0.0) + 20 * step
+    return doc
+
+
+def json_text(doc) -> str:
+    return json.dumps(doc, allow_nan=True)  # NaN and Infinity as Python's parser reads them
+
+
+def test_mutated_scenarios_run_completely_or_are_refused_with_a_json_path(tmp_path, capsys):
+    rng = random.Random(SEED)
+    bases = {name: short(json.loads(path.read_text())) for name, path in builtin_scenarios().items()}
+    started = time.perf_counter()
+    outcomes = {"complete": 0, "refused": 0, "refused by an FMU at run time": 0, "validated-only": 0}
+    for case in range(CASES):
+        name = rng.choice(sorted(bases))
+        doc = json.loads(json.dumps(bases[name]))
+        done = [mutate(doc, rng) for _ in range(rng.choice([1, 1, 2, 3]))]
+        where = f"case {case} ({name}: {'; '.join(done)})"
+        scenario = tmp_path / f"case{case}.json"
+        scenario.write_text(json_text(doc), encoding="utf-8")
+        out = tmp_path / f"out{case}"
+        try:
+            system = prepare(str(scenario))
+        except ScenarioError:
+            system = None
+        except BaseException as e:  # anything else is a bug: report the case
+            pytest.fail(f"{where}: prepare raised {type(e).__name__}: {e}")
+        if system is not None:
+            release(system.scenario)
+            if system.expected_wall_s > LONG_RUN_S:
+                assert system.expected_wall_s < 60 or any(w.startswith("a long run") for w in system.warnings), where
+                outcomes["validated-only"] += 1
+                continue
+        try:
+            rc = cli_main(["run", str(scenario), "--out", str(out), "--no-plots", "-q"])
+        except BaseException as e:
+            pytest.fail(f"{where}: the command line raised {type(e).__name__}: {e}")
+        err = capsys.readouterr().err
+        if rc == 0:
+            summary = json.loads((out / "summary.json").read_text())
+            assert summary["complete"] is True and (out / "results.csv").is_file(), where
+            assert system is not None, f"{where}: ran although prepare refused it"
+            outcomes["complete"] += 1
+        elif rc == 1:
+            assert system is not None and FMU_REFUSAL.search(err), f"{where}: exit 1\n{err}"
+            outcomes["refused by an FMU at run time"] += 1
+        else:
+            assert rc == 2, f"{where}: exit {rc}\n{err}"
+            lines = [ln for ln in err.splitlines() if ln.startswith("error:")]
+            assert len(lines) == 1, f"{where}: {err}"
+            assert f"{scenario}: $" in lines[0] or f"{scenario}: --" in lines[0], f"{where}: {lines[0]}"
+            assert not out.exists(), f"{where}: refused but wrote {out}"
+            outcomes["refused"] += 1
+        assert time.perf_counter() - started < TIME_BUDGET_S, f"fuzzing over budget at case {case}: {outcomes}"
+    # the fuzzer exercises both outcomes (a seed that only breaks scenarios tests half)
+    assert outcomes["complete"] >= 10 and outcomes["refused"] >= CASES // 2, outcomes
+    assert outcomes["refused by an FMU at run time"] <= CASES // 100, outcomes
+    print(outcomes, f"{time.perf_counter() - started:.1f} s")
