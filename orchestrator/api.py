@@ -157,13 +157,18 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
     ``overrides``: ``["motor_1.Rq=0.1128", ...]`` or ``{"motor_1.Rq": 0.1128}``.
     """
     system = prepare(scenario, overrides, algorithm, step_s, stop_time_s)
-    sc = system.scenario
-    try:
-        if out_dir is not None:
-            check_out_dir(Path(out_dir), sc.path)
-        data = Master(system, logging_on=fmu_logging).run(progress=progress, timing=timing)
+    try:  # an unpacked .ssp is needed until run.json has hashed its FMUs
+        return _run_system(system, None if out_dir is None else Path(out_dir), plots, progress, timing, fmu_logging)
     finally:
-        release(sc)
+        release(system.scenario)
+
+
+def _run_system(system: System, out_dir: Path | None, plots: bool, progress: bool, timing: bool,
+                fmu_logging: bool) -> Result:
+    sc = system.scenario
+    if out_dir is not None:
+        check_out_dir(out_dir, sc.path)
+    data = Master(system, logging_on=fmu_logging).run(progress=progress, timing=timing)
     df = build_dataframe(data)
     params = parameter_values(system)
     summary = run_summary(data, sc.name, sc.method, sc.step_s)
@@ -175,10 +180,10 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
                     interrupted_by=data.interrupted_by)
     if out_dir is not None:
         try:
-            _write_outputs(Path(out_dir), system, result, df, summary, data.units, plots, params)
+            _write_outputs(out_dir, system, result, df, summary, data.units, plots, params)
         except OSError as e:
             # keep the run: write it where it can be written, and say where
-            fallback = Path(tempfile.mkdtemp(prefix=f"traction-cosim-{Path(out_dir).name}-"))
+            fallback = Path(tempfile.mkdtemp(prefix=f"traction-cosim-{out_dir.name}-"))
             result.write_error = f"writing into {out_dir} failed ({e}); the results are in {fallback}"
             log.error("%s", result.write_error)
             _write_outputs(fallback, system, result, df, summary, data.units, plots, params)
