@@ -82,15 +82,21 @@ def rewrite_ssp(source: Path, target: Path, edit_ssd, extra: dict[str, bytes] | 
     return target
 
 
-def test_ssp_component_source_outside_the_archive_is_refused(paper2_ssp, tmp_path):
+def test_ssp_component_source_outside_the_archive_is_refused(paper2_ssp, tmp_path, monkeypatch):
     """A source '../../x/Outside.fmu' with a member of that name: zipfile extracts the
-    member inside the folder, but the source path itself resolves outside it; the
-    package is refused naming the component's source attribute."""
+    member inside the folder, but the source path itself resolves outside it, where
+    an FMU waits; the package is refused naming the component's source attribute."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "t" / "tmp"))
+    (tmp_path / "t" / "tmp").mkdir(parents=True)
     with zipfile.ZipFile(paper2_ssp) as z:
         member = next(n for n in z.namelist() if n.endswith("VehicleDynamics.fmu"))
         fmu_bytes = z.read(member)
     outside = "../../x/Outside.fmu"
-    # the file the source would reach, were it opened as unpacked/src
+    # the file the source reaches from $TMPDIR/traction-cosim-ssp-XXXX/, were it opened
+    (tmp_path / "t" / "x").mkdir()
+    (tmp_path / "t" / "x" / "Outside.fmu").write_bytes(fmu_bytes)
     bad = rewrite_ssp(paper2_ssp, tmp_path / "traversal.ssp",
                       lambda ssd: ssd.replace(f'source="{member}"', f'source="{outside}"'), {outside: fmu_bytes})
     with pytest.raises(SspError) as e:
@@ -400,6 +406,19 @@ def test_a_reused_output_folder_holds_one_run(tmp_path, caplog):
     assert "results.csv" not in on_disk and not any(n.endswith(".png") and "INCOMPLETE" not in n for n in on_disk)
     # the instance that failed to initialize is freed, not terminated
     assert not [r for r in caplog.records if "Terminate" in r.getMessage()], caplog.text
+
+
+def test_a_run_removes_only_files_inside_its_folder_that_the_previous_run_listed(tmp_path):
+    """A run.json naming files outside the folder, a sub-folder's file and a file the
+    user put there: none of them is removed."""
+    out = tmp_path / "out"
+    (out / "sub").mkdir(parents=True)
+    victims = [tmp_path / "victim.txt", out / "sub" / "mine.txt", out / "notes.txt"]
+    for victim in victims:
+        victim.write_text("keep me")
+    (out / "run.json").write_text(json.dumps({"files": ["../victim.txt", "sub/mine.txt", str(victims[0])]}))
+    run("paper2", out_dir=out, stop_time_s=0.05, plots=False)
+    assert all(victim.read_text() == "keep me" for victim in victims)
 
 
 # ---- tiny steps ------------------------------------------------------------------------

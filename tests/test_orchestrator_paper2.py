@@ -226,13 +226,26 @@ def test_fmu_error_stops_the_run_and_keeps_the_data(tmp_path, caplog):
     assert "orchestrator.fmu.vehicle" in [rec.name for rec in caplog.records]
 
 
-def test_nan_in_an_exchanged_signal_stops_the_run(tmp_path):
+def test_nan_in_a_signal_table_is_refused_before_the_run(tmp_path):
+    """Python's JSON reader accepts NaN; the scenario check does not (the master's own
+    NaN stop on exchanged values is tested with fake FMUs in test_master_fake)."""
     p = coasting(tmp_path, {"torque": {"type": "time_table", "time_s": [0, 0.5], "values": [0.0, float("nan")],
                                        "interpolation": "step", "to": ["vehicle.torque_1"]}})
-    r = orchestrator.run(p, out_dir=tmp_path / "out")
+    with pytest.raises(orchestrator.ScenarioError) as e:
+        orchestrator.run(p, out_dir=tmp_path / "out")
+    assert e.value.json_path == "$.signals.torque.values[1]" and "not a finite number" in e.value.problem
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_state_that_overflows_stops_the_run_and_keeps_the_data(tmp_path):
+    """1e308 N.m on both motor inputs from t = 0.5 s: the wheel speed overflows in the
+    first sub-step; VehicleDynamics refuses the step, the run stops there."""
+    p = coasting(tmp_path, {"torque": {"type": "time_table", "time_s": [0, 0.5], "values": [0.0, 1e308],
+                                       "interpolation": "step", "to": ["vehicle.torque_1", "vehicle.torque_2"]}})
+    r = orchestrator.run(p, out_dir=tmp_path / "out", plots=False)
     assert not r.complete
-    assert "signal" in r.error and "torque" in r.error and "t = 0.5 s" in r.error and "nan" in r.error
-    assert r.data.index[-1] == pytest.approx(0.49)
+    assert r.error.startswith("vehicle: fmi2DoStep at t = 0.5 s") and "nan" in r.error
+    assert r.data.index[-1] == pytest.approx(0.5)
     assert (tmp_path / "out" / "INCOMPLETE").is_file()
 
 
