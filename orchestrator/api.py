@@ -104,9 +104,9 @@ def check_out_dir(out_dir: Path, scenario_file: Path) -> None:
     """Create the output folder and make sure a file can be written in it: a path that
     is a file, under a file, or in a folder this user cannot write raises ScenarioError
     before anything runs."""
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ScenarioError(scenario_file, "--out", f"{out_dir} is a file, not a folder")
     try:
+        if out_dir.exists() and not out_dir.is_dir():
+            raise ScenarioError(scenario_file, "--out", f"{out_dir} is a file, not a folder")
         out_dir.mkdir(parents=True, exist_ok=True)
         handle, probe = tempfile.mkstemp(prefix=".write-test-", dir=out_dir)
         os.close(handle)

@@ -31,7 +31,12 @@ EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 def _cmd_fmus(args: argparse.Namespace) -> int:
     if args.copy:
-        for p in fmus.copy_fmus(args.copy, args.model or None, args.fmi_version):
+        try:
+            copied = fmus.copy_fmus(args.copy, args.model or None, args.fmi_version)
+        except OSError as e:
+            print(f"error: --copy {args.copy}: {e.strerror or e}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        for p in copied:
             print(p)
     else:
         for m in args.model or fmus.MODEL_IDENTIFIERS:
@@ -108,8 +113,12 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def _cmd_export_ssp(args: argparse.Namespace) -> int:
     from .api import export_ssp
 
-    out = export_ssp(args.scenario, args.out_ssp, overrides=args.set, algorithm=args.algorithm,
-                     step_s=args.step, stop_time_s=args.stop)
+    try:
+        out = export_ssp(args.scenario, args.out_ssp, overrides=args.set, algorithm=args.algorithm,
+                         step_s=args.step, stop_time_s=args.stop)
+    except OSError as e:  # the .ssp cannot be written there
+        print(f"error: {args.out_ssp}: cannot be written: {e.strerror or e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     print(out)
     return EXIT_OK
 

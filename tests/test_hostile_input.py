@@ -309,17 +309,26 @@ def test_an_fmu_that_cannot_be_loaded_is_refused_by_validate_naming_the_componen
 
 # ---- output folders ------------------------------------------------------------------
 
-@pytest.mark.parametrize("kind", ["a-file", "under-a-file"])
+@pytest.mark.parametrize("kind", ["a-file", "under-a-file", "name-too-long"])
 def test_an_unwritable_output_folder_is_refused_before_running(kind, tmp_path, capsys):
     """Tests run as root, for whom a read-only folder is writable: a path that is a
-    file, or lies under a file, fails for everyone."""
+    file, lies under a file, or has a name longer than the file system allows (255
+    bytes here) fails for everyone."""
     plain = tmp_path / "plain"
     plain.write_text("not a folder")
-    out = plain if kind == "a-file" else plain / "results"
+    out = {"a-file": plain, "under-a-file": plain / "results", "name-too-long": tmp_path / ("z" * 300)}[kind]
     started = time.perf_counter()
     line = refused(["run", "paper1", "--out", str(out)], capsys)
     assert "--out" in line and str(out) in line
     assert time.perf_counter() - started < 20  # refused before the 270 s scenario ran
+    assert plain.read_text() == "not a folder"
+
+
+def test_export_and_copy_into_an_unwritable_place_are_one_clean_error(tmp_path, capsys):
+    plain = tmp_path / "plain"
+    plain.write_text("not a folder")
+    assert "cannot be written" in refused(["export-ssp", "paper2", str(plain / "paper2.ssp")], capsys)
+    assert "--copy" in refused(["fmus", "--copy", str(plain / "fmus")], capsys)
     assert plain.read_text() == "not a folder"
 
 
