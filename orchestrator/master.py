@@ -35,15 +35,16 @@ from __future__ import annotations
 
 import logging
 import math
+import signal
 import time
 from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
-from . import native
+from . import interruption, native
 from .adapters import FmiCalls, FmuFactory, Instance, InstanceFactory
-from .errors import SimulationError
+from .errors import Interrupted, SimulationError
 from .exchange import BUFFER_DTYPES, ExchangeLayout, build_layout, check_finite
 from .modeldesc import EXCHANGEABLE_KINDS
 from .progress import progress_meter
@@ -52,6 +53,13 @@ from .signals import SignalTable, SignalWriter, signal_table, signal_writers, wr
 from .system import System
 
 log = logging.getLogger(__name__)
+
+#: Wall time of one chunk of steps: how late the run reacts to a stop request.
+CHUNK_WALL_S = 0.1
+#: Show the progress bar on runs expected to take longer than this [s] or on runs
+#: of at least BAR_MIN_STEPS steps.
+BAR_AFTER_S = 3.0
+BAR_MIN_STEPS = 20000
 
 
 @dataclass
@@ -305,7 +313,7 @@ class Master:
         sc = self.sc
         wall0 = time.perf_counter()
         fmu_time = [0.0] if timing else None
-        error = None
+        error, interrupted_by = None, None
         stepping = None
         loop = LoopRecord()
         try:
@@ -315,7 +323,7 @@ class Master:
             step_engine, loop.engine = self._choose_engine(stepping, engine, timing)
             loop_wall0, loop_cpu0 = time.perf_counter(), time.process_time()
             try:
-                self._step_all(stepping, step_engine, progress)
+                self._step_all(stepping, step_engine, progress, self.system.expected_wall_s)
             finally:
                 if timing and isinstance(step_engine, native.NativeEngine):
                     fmu_time[0] = step_engine.fmu_step_time_s
@@ -324,9 +332,19 @@ class Master:
         except SimulationError as e:
             error = str(e)
             log.error("run stopped: %s", error)
+        except (Interrupted, KeyboardInterrupt) as e:  # KeyboardInterrupt: Ctrl-C without stop_on_signals
+            interrupted_by = e.signal_number if isinstance(e, Interrupted) else signal.SIGINT
+            t = sc.start_time_s + (stepping.k_done if stepping is not None else 0) * sc.step_s
+            if isinstance(e, Interrupted) and stepping is not None and stepping.times[stepping.row - 1] < t:
+                stepping.record(t)  # stopped between chunks: the values at t are consistent, keep them
+            error = (f"interrupted by {interruption.signal_name(interrupted_by)} at t = {t:.6g} s "
+                     f"(stop time {sc.stop_time_s:g} s)")
+            log.error("run stopped: %s", error)
         finally:
             self.cleanup()
-        return self._run_data(stepping, error, time.perf_counter() - wall0, fmu_time, loop)
+        data = self._run_data(stepping, error, time.perf_counter() - wall0, fmu_time, loop)
+        data.interrupted_by = interrupted_by
+        return data
 
     def _choose_engine(self, stepping: Stepping, engine: str | Engine, timing: bool) -> tuple[Engine, str]:
         """The engine function for this run and its name (once per run)."""
@@ -340,15 +358,22 @@ class Master:
         return PYTHON_ENGINES[self.sc.method], "python"
 
     @staticmethod
-    def _step_all(stepping: Stepping, engine: Engine, progress: bool) -> None:
-        """All base steps, in chunks of 1/200 of the run when a progress bar is shown."""
+    def _step_all(stepping: Stepping, engine: Engine, progress: bool, expected_wall_s: float = 0.0) -> None:
+        """All base steps, in chunks of about CHUNK_WALL_S of wall time (1/200 of the
+        run at most when a progress bar is shown); between chunks a stop request
+        (SIGINT/SIGTERM, :mod:`orchestrator.interruption`) ends the run."""
         n_steps = stepping.n_steps
-        # short runs (under 20 000 steps) show no display
+        show_bar = progress and (n_steps >= BAR_MIN_STEPS or expected_wall_s > BAR_AFTER_S)
         bar = progress_meter(n_steps, "step", "simulating", time_per_unit_s=stepping.step_s,
-                             start_time_s=stepping.start_s) if progress and n_steps >= 20000 else None
-        chunk = max(1, n_steps // 200) if bar is not None else n_steps
+                             start_time_s=stepping.start_s) if show_bar else None
+        wall_per_step = expected_wall_s / n_steps if expected_wall_s > 0 else 5e-5
+        chunk = max(1, min(n_steps, int(CHUNK_WALL_S / wall_per_step)))
+        if bar is not None:
+            chunk = min(chunk, max(1, n_steps // 200))
         try:
             for k in range(0, n_steps, chunk):
+                if interruption.requested() is not None:
+                    raise Interrupted(interruption.requested())
                 k_end = min(n_steps, k + chunk)
                 engine(stepping, k, k_end)
                 if bar is not None:
