@@ -158,9 +158,9 @@ def test_non_finite_and_overflowing_options_are_refused(args, where, tmp_path, c
     (lambda d: d.update(start_time_s=-1e308), "$.algorithm.step_s"),     # 1e311 steps
     (lambda d: d.update(stop_time_s=float("nan")), "$.stop_time_s"),
     (lambda d: d["algorithm"].update(step_s=float("inf")), "$.algorithm.step_s"),
-    (lambda d: d["components"]["vehicle"]["start_values"].update(v=float("nan")), "$.components.vehicle.start_values.v"),
+    (lambda d: d["components"]["vehicle"]["parameters"].update(v_start=float("nan")), "$.components.vehicle.parameters.v_start"),
     (lambda d: d["signals"]["rail"]["time_s"].__setitem__(1, float("-inf")), "$.signals.rail.time_s[1]"),
-    (lambda d: d["components"]["vehicle"]["start_values"].update(v=10**400), "$.components.vehicle.start_values.v"),
+    (lambda d: d["components"]["vehicle"]["parameters"].update(v_start=10**400), "$.components.vehicle.parameters.v_start"),
 ])
 def test_non_finite_and_huge_numbers_in_the_file_name_their_json_path(edit, where, tmp_path, capsys):
     """Python's json writes and reads NaN and Infinity; the scenario must not."""
