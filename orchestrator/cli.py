@@ -15,7 +15,8 @@ System Structure Package (.ssp, e.g. one written by ``export-ssp``).
 Exit codes: 0 success, 1 the run stopped early (results marked INCOMPLETE) or some
 runs of a study failed (rows with their error), 2 a bad scenario, study or command
 line (nothing written).
-A run with --out writes report.html there too: one self-contained page to share.
+A run with --out writes report.html there too: one self-contained page to share; so
+does a study, into its folder. ``report DIR`` rebuilds either from the folder's files.
 """
 from __future__ import annotations
 
@@ -89,9 +90,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_report(args: argparse.Namespace) -> int:
     from .report import ReportError, build_report
+    from .studies.report import build_study_report, is_study_folder
 
+    build = build_study_report if is_study_folder(args.folder) else build_report
     try:
-        print(build_report(args.folder))
+        print(build(args.folder))
     except ReportError as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -129,8 +132,9 @@ def _cmd_study(args: argparse.Namespace) -> int:
     for run, row in failed.iterrows():
         print(f"run {run} failed: {row['error']}", file=sys.stderr)
     if not args.quiet:
-        print(f"{len(table) - len(failed)} of {len(table)} runs complete; results in "
-              f"{args.out or Path('results') / Path(args.study).stem}/")
+        out = Path(args.out) if args.out else Path("results") / Path(args.study).stem
+        print(f"{len(table) - len(failed)} of {len(table)} runs complete; results in {out}/, "
+              f"report {out / 'report.html'}")
     return EXIT_OK if failed.empty else EXIT_RUN_FAILED
 
 
@@ -172,8 +176,8 @@ def build_parser() -> argparse.ArgumentParser:
     ls.add_argument("--json", action="store_true", help="print the listing as JSON data")
     ls.set_defaults(func=_cmd_list)
 
-    rep = sub.add_parser("report", help="rebuild report.html in a run's results folder from the files there")
-    rep.add_argument("folder", metavar="DIR", help="the results folder of a run (its --out)")
+    rep = sub.add_parser("report", help="rebuild report.html in a run's or a study's folder from the files there")
+    rep.add_argument("folder", metavar="DIR", help="the results folder of a run or of a study (its --out)")
     rep.set_defaults(func=_cmd_report)
 
     e = sub.add_parser("export-ssp", help="write the scenario's system as a System Structure Package (.ssp)")

@@ -6,17 +6,25 @@ from html.parser import HTMLParser
 
 #: SI prefixes the report uses for energies
 PREFIX_FACTORS = {"G": 1e9, "M": 1e6, "k": 1e3, "": 1.0}
+#: the attributes that name a table row: a summary key, a variable, a study's run
+ROW_KEYS = ("data-key", "data-variable", "data-run")
 
 
 class ReportPage(HTMLParser):
-    """Rows by table (its id, or data-component) and row (data-key or data-variable)
-    as cell texts; images and links (their attributes); the text."""
+    """Rows by table (its id, or data-component) and row (data-key, data-variable or
+    data-run; a study's error line under run N as "error of N") as cell texts, with the
+    attributes of each row and cell, and of each table's header cells; images, links and
+    anchors (their attributes); the text."""
 
     def __init__(self, html: str):
         super().__init__(convert_charrefs=True)
         self.rows: dict[str, dict[str, list[str]]] = {}
+        self.row_attributes: dict[str, dict[str, dict[str, str]]] = {}
+        self.cell_attributes: dict[str, dict[str, list[dict[str, str]]]] = {}
+        self.header_attributes: dict[str, list[dict[str, str]]] = {}
         self.images: list[dict[str, str]] = []
         self.links: list[dict[str, str]] = []
+        self.anchors: list[dict[str, str]] = []
         self.scripts: list[dict[str, str]] = []
         self.ids: list[str] = []  # element ids in document order
         self.text_parts: list[str] = []
@@ -24,6 +32,9 @@ class ReportPage(HTMLParser):
         self._row_key: str | None = None
         self._cell: list[str] | None = None
         self._cells: list[str] = []
+        self._row: dict[str, str] = {}
+        self._cells_attributes: list[dict[str, str]] = []
+        self._in_head = False
         self.feed(html)
 
     def handle_starttag(self, tag, attrs):
@@ -33,14 +44,25 @@ class ReportPage(HTMLParser):
         if tag == "table":
             self._table = attributes.get("id") or attributes.get("data-component", "")
         elif tag == "tr":
-            self._row_key = attributes.get("data-key") or attributes.get("data-variable")
+            self._row_key = next((attributes[k] for k in ROW_KEYS if attributes.get(k)), None)
+            if attributes.get("data-error-of"):
+                self._row_key = "error of " + attributes["data-error-of"]
+            self._row = attributes
             self._cells = []
+            self._cells_attributes = []
+        elif tag == "thead":
+            self._in_head = True
         elif tag in ("td", "th"):
             self._cell = []
+            self._cells_attributes.append(attributes)
+            if self._in_head and self._table is not None:
+                self.header_attributes.setdefault(self._table, []).append(attributes)
         elif tag == "img":
             self.images.append(attributes)
         elif tag == "link":
             self.links.append(attributes)
+        elif tag == "a":
+            self.anchors.append(attributes)
         elif tag == "script":
             self.scripts.append(attributes)
 
@@ -51,7 +73,11 @@ class ReportPage(HTMLParser):
         elif tag == "tr":
             if self._row_key and self._table is not None:
                 self.rows.setdefault(self._table, {})[self._row_key] = self._cells
+                self.row_attributes.setdefault(self._table, {})[self._row_key] = self._row
+                self.cell_attributes.setdefault(self._table, {})[self._row_key] = self._cells_attributes
             self._row_key = None
+        elif tag == "thead":
+            self._in_head = False
         elif tag == "table":
             self._table = None
 

@@ -10,43 +10,11 @@ import numpy as np
 import pytest
 
 import orchestrator
-from browser import Chromium, find_chromium
+from browser import IMAGES_SCRIPT, Chromium, find_chromium
 from orchestrator.report.build import ENERGY_CHART_WIDTH_PX, png_size
 
 pytestmark = pytest.mark.skipif(find_chromium() is None,
                                 reason="Chromium is not installed (Debian: apt-get install chromium)")
-
-#: what the page reports about each image: decoded size, and a sample of its pixels
-IMAGES_SCRIPT = """
-(async () => {
-  const images = [...document.images];
-  await Promise.all(images.map(img => img.decode().catch(() => null)));
-  return images.map(img => {
-    const out = {file: img.dataset.file, complete: img.complete, naturalWidth: img.naturalWidth,
-                 naturalHeight: img.naturalHeight, shownHeight: img.getBoundingClientRect().height,
-                 distinctColours: 0, inkFraction: 0};
-    if (img.naturalWidth > 0) {
-      const canvas = document.createElement("canvas");
-      canvas.width = img.naturalWidth;
-      canvas.height = img.naturalHeight;
-      const context = canvas.getContext("2d");
-      context.drawImage(img, 0, 0);
-      const pixels = context.getImageData(0, 0, canvas.width, canvas.height).data;
-      const colours = new Set();
-      let ink = 0, sampled = 0;
-      for (let i = 0; i < pixels.length; i += 4 * 3) {
-        const r = pixels[i], g = pixels[i + 1], b = pixels[i + 2];
-        if (r < 240 || g < 240 || b < 240) ink++;
-        if (colours.size < 5000) colours.add((r << 16) | (g << 8) | b);
-        sampled++;
-      }
-      out.distinctColours = colours.size;
-      out.inkFraction = ink / sampled;
-    }
-    return out;
-  });
-})()
-"""
 
 #: the summary table as the browser lays it out: each row's cells as shown
 SUMMARY_SCRIPT = """

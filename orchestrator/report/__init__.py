@@ -2,8 +2,8 @@
 (one self-contained page with the numbers, the energy balance, the figures and the
 components), both in the results folder.
 
-A study table variant (one row per run of a parameter study, sortable) is not built
-yet; :func:`build_report` takes one run's folder.
+:func:`build_report` takes one run's folder; a study's report (its table, sortable,
+and its plots) is orchestrator.studies.report, built from these same blocks.
 """
 from __future__ import annotations
 

@@ -300,7 +300,7 @@ def _read_summary(folder: Path) -> dict:
         raise ReportError(f"{folder}: no such folder")
     if not path.is_file():
         raise ReportError(f"{folder}: no summary.json here; give the results folder of a run "
-                          "(the --out folder of 'python -m orchestrator run')")
+                          "(the --out folder of 'python -m orchestrator run') or of a study (with its study.json)")
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as e:
@@ -350,19 +350,25 @@ def with_unit_text(value: Any, unit: str | None) -> str:
     return f"{text} {unit}" if unit and unit != "1" else text
 
 
-def _environment() -> Environment:
+def template_environment() -> Environment:
+    """The templates of the reports (a run's and a study's), with their shared style
+    sheet (``style.css``) and the ``number`` filter (:func:`format_number`)."""
     environment = Environment(loader=FileSystemLoader(str(TEMPLATES)), autoescape=select_autoescape(["html", "j2"]),
                               trim_blocks=True, lstrip_blocks=True)
     environment.filters["number"] = format_number
     return environment
 
 
-def build_report(folder: str | Path) -> Path:
-    """Write ``report.html`` into a results folder from the files there; returns its path."""
-    folder = Path(folder)
-    html = _environment().get_template("report.html.j2").render(**report_context(folder))
-    path = folder / REPORT_NAME
+def write_page(path: Path, html: str) -> Path:
+    """Write a page whole or not at all (a reader never sees half a report)."""
     tmp = path.with_name(path.name + ".part")
     tmp.write_text(html, encoding="utf-8")
     tmp.replace(path)
     return path
+
+
+def build_report(folder: str | Path) -> Path:
+    """Write ``report.html`` into a results folder from the files there; returns its path."""
+    folder = Path(folder)
+    html = template_environment().get_template("report.html.j2").render(**report_context(folder))
+    return write_page(folder / REPORT_NAME, html)

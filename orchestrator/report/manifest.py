@@ -88,9 +88,10 @@ def component_record(comp: Component) -> dict[str, Any]:
     }
 
 
-def software_versions() -> dict[str, str]:
+def software_versions(packages: tuple[str, ...] = SOFTWARE) -> dict[str, str]:
+    """The installed version of each package (distribution name), Python's and the platform."""
     versions = {}
-    for name in SOFTWARE:
+    for name in packages:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:

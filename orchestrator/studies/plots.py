@@ -7,11 +7,13 @@
 - a 2-D design (two axes: grid quantities, each paired group counting as one): also a
   heat map per KPI.
 
-Only completed runs are drawn.
+Only completed runs are drawn. Each plot comes with its caption (what it shows, in
+words), which the study's report prints under it.
 """
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -29,6 +31,14 @@ from .spec import Study  # noqa: E402
 MAX_SERIES = 12
 
 
+@dataclass(frozen=True)
+class StudyPlot:
+    """A plot file and what it shows."""
+
+    path: Path
+    caption: str
+
+
 def _file_name(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("_")
 
@@ -40,6 +50,15 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
+def _series_text(table: pd.DataFrame, by: list[str], each: str) -> str:
+    """``, one line per value of rail_conditions`` (and how many were left out)."""
+    if not by:
+        return ""
+    n_groups = table.groupby(by).ngroups
+    left_out = f" (the first {MAX_SERIES} of {n_groups})" if n_groups > MAX_SERIES else ""
+    return f", one {each} per value of {' and '.join(by)}{left_out}"
+
+
 def _groups(table: pd.DataFrame, by: list[str]):
     """(label, rows) per combination of the ``by`` columns (one group if none)."""
     if not by:
@@ -49,7 +68,7 @@ def _groups(table: pd.DataFrame, by: list[str]):
             for key, rows in groups]
 
 
-def kpi_lines(study: Study, table: pd.DataFrame, kpi: str, axes: list[str], out: Path) -> Path:
+def kpi_lines(study: Study, table: pd.DataFrame, kpi: str, axes: list[str], out: Path) -> StudyPlot:
     x, rest = axes[0], axes[1:]
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for label, rows in _groups(table, rest):
@@ -61,10 +80,11 @@ def kpi_lines(study: Study, table: pd.DataFrame, kpi: str, axes: list[str], out:
     ax.grid(True, alpha=0.3)
     if rest:
         ax.legend(fontsize=8)
-    return _save(fig, out / f"lines_{_file_name(kpi)}.png")
+    caption = (f"{kpi} against {x}{_series_text(table, rest, 'line')}, over the {len(table)} completed runs.")
+    return StudyPlot(_save(fig, out / f"lines_{_file_name(kpi)}.png"), caption)
 
 
-def kpi_heat_map(study: Study, table: pd.DataFrame, kpi: str, axes: list[str], out: Path) -> Path:
+def kpi_heat_map(study: Study, table: pd.DataFrame, kpi: str, axes: list[str], out: Path) -> StudyPlot:
     x, y = axes
     grid = table.pivot_table(index=y, columns=x, values=kpi, aggfunc="mean")
     fig, ax = plt.subplots(figsize=(7, 4.5))
@@ -79,10 +99,12 @@ def kpi_heat_map(study: Study, table: pd.DataFrame, kpi: str, axes: list[str], o
     ax.set_ylabel(y)
     ax.set_title(f"{study.name}: {kpi}")
     fig.colorbar(image, ax=ax, label=kpi)
-    return _save(fig, out / f"heatmap_{_file_name(kpi)}.png")
+    caption = (f"Heat map of {kpi} over {x} (columns) and {y} (rows), one cell per combination; "
+               "a blank cell has no completed run.")
+    return StudyPlot(_save(fig, out / f"heatmap_{_file_name(kpi)}.png"), caption)
 
 
-def kpi_histogram(study: Study, table: pd.DataFrame, kpi: str, by: list[str], out: Path) -> Path:
+def kpi_histogram(study: Study, table: pd.DataFrame, kpi: str, by: list[str], out: Path) -> StudyPlot:
     fig, ax = plt.subplots(figsize=(7, 4.5))
     finite = table[kpi][np.isfinite(table[kpi])]
     bins = np.histogram_bin_edges(finite, bins="auto") if len(finite) else 10
@@ -93,10 +115,13 @@ def kpi_histogram(study: Study, table: pd.DataFrame, kpi: str, by: list[str], ou
     ax.set_title(f"{study.name}: {kpi} over {len(table)} runs")
     if by:
         ax.legend(fontsize=8)
-    return _save(fig, out / f"histogram_{_file_name(kpi)}.png")
+    series = _series_text(table, by, "histogram") + (", overlaid" if by else "")
+    caption = f"Histogram of {kpi} over the {len(table)} completed runs{series}."
+    return StudyPlot(_save(fig, out / f"histogram_{_file_name(kpi)}.png"), caption)
 
 
-def sample_scatter_matrix(study: Study, table: pd.DataFrame, columns: list[str], by: list[str], out: Path) -> Path:
+def sample_scatter_matrix(study: Study, table: pd.DataFrame, columns: list[str], by: list[str],
+                          out: Path) -> StudyPlot:
     colours = None
     if by:
         keys = table[by].astype(str).agg(", ".join, axis=1)
@@ -110,10 +135,12 @@ def sample_scatter_matrix(study: Study, table: pd.DataFrame, columns: list[str],
         a.xaxis.label.set_fontsize(7)
         a.yaxis.label.set_fontsize(7)
     fig.suptitle(f"{study.name}: samples and KPIs" + (f" (colour: {', '.join(by)})" if by else ""))
-    return _save(fig, out / "scatter_matrix.png")
+    caption = (f"Scatter matrix of {', '.join(columns)} over the {len(table)} completed runs, "
+               "histograms on the diagonal" + (f"; the colour is the value of {' and '.join(by)}." if by else "."))
+    return StudyPlot(_save(fig, out / "scatter_matrix.png"), caption)
 
 
-def plot_study(study: Study, table: pd.DataFrame, out_dir: Path) -> list[Path]:
+def plot_study(study: Study, table: pd.DataFrame, out_dir: Path) -> list[StudyPlot]:
     done = table[table["status"] == "ok"]
     if done.empty:
         return []
@@ -121,15 +148,15 @@ def plot_study(study: Study, table: pd.DataFrame, out_dir: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     kpis = [kpi.name for kpi in study.kpis]
     axes = dimensions(study)
-    files = []
+    plots = []
     if study.random:
         sampled = list(study.random["quantities"])
         for kpi in kpis:
-            files.append(kpi_histogram(study, done, kpi, axes, out))
-        files.append(sample_scatter_matrix(study, done, sampled + kpis, axes, out))
-        return files
+            plots.append(kpi_histogram(study, done, kpi, axes, out))
+        plots.append(sample_scatter_matrix(study, done, sampled + kpis, axes, out))
+        return plots
     for kpi in kpis:
-        files.append(kpi_lines(study, done, kpi, axes, out))
+        plots.append(kpi_lines(study, done, kpi, axes, out))
         if len(axes) == 2:
-            files.append(kpi_heat_map(study, done, kpi, axes, out))
-    return files
+            plots.append(kpi_heat_map(study, done, kpi, axes, out))
+    return plots

@@ -30,6 +30,8 @@ from .spec import RAIL_CONDITIONS, Kpi, Study, rail_signal
 
 ROW_FILE = "row.json"
 SERIES_FILE = "timeseries.parquet"
+#: the folder of the run folders, in the study's folder
+RUNS_DIR = "runs"
 
 
 @dataclass(frozen=True)
@@ -99,6 +101,11 @@ def table_cells(point: dict[str, Any]) -> dict[str, Any]:
     return {k: ",".join(v) if isinstance(v, list) else v for k, v in point.items()}
 
 
+def run_folder(key: str) -> str:
+    """A run's folder in the study's folder: ``runs/`` and the start of its key."""
+    return f"{RUNS_DIR}/{key[:16]}"
+
+
 def build_tasks(study: Study, points: list[dict[str, Any]], out_dir: Path) -> list[RunTask]:
     tasks = []
     for index, point in enumerate(points):
@@ -107,7 +114,7 @@ def build_tasks(study: Study, points: list[dict[str, Any]], out_dir: Path) -> li
         tasks.append(RunTask(index=index, key=key, columns=table_cells(point), scenario=resolved["scenario"],
                              overrides=resolved["overrides"], kpis=tuple(study.kpis),
                              keep_time_series=study.keep_time_series, decimation=study.decimation,
-                             run_dir=str((out_dir / "runs" / key[:16]).resolve())))
+                             run_dir=str((out_dir / run_folder(key)).resolve())))
     return tasks
 
 
