@@ -184,10 +184,11 @@ def range_problem(var: Variable, value: Any) -> str | None:
         if var.enumeration is not None and value not in var.enumeration:
             return f"{value} is not one of the values {var.ref} declares (" + ", ".join(map(str, var.enumeration)) + ")"
     if var.kind in ("real", "integer"):
+        unit = f" {var.unit}" if var.unit and var.unit != "1" else ""  # "1": dimensionless
         if var.minimum is not None and value < var.minimum:
-            return f"{value:g} is below the minimum {var.minimum:g} {var.unit or ''} that {var.ref} declares".replace("  ", " ")
+            return f"{value:g} is below the minimum {var.minimum:g}{unit} that {var.ref} declares"
         if var.maximum is not None and value > var.maximum:
-            return f"{value:g} is above the maximum {var.maximum:g} {var.unit or ''} that {var.ref} declares".replace("  ", " ")
+            return f"{value:g} is above the maximum {var.maximum:g}{unit} that {var.ref} declares"
     return None
 
 

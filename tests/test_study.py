@@ -327,7 +327,7 @@ def test_a_failing_combination_is_a_row_with_its_error_and_the_others_complete(t
     assert len(table) == 6
     failed = table[table["status"] == "failed"]
     assert list(failed["controller.gamma1"]) == [-5, -5]
-    assert failed["error"].str.contains("gamma1").all() and failed["error"].str.contains("outside its range").all()
+    assert failed["error"].str.contains("gamma1").all() and failed["error"].str.contains("below the minimum 0").all()
     assert failed[KPIS].isna().all().all()
     ok = table[table["status"] == "ok"]
     assert len(ok) == 4 and ok[KPIS].notna().all().all() and ok["error"].isna().all()

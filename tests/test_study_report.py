@@ -96,7 +96,7 @@ def test_the_failed_run_is_marked_with_its_error(study_dir, page):
     failed = [run for run, row in expected.items() if row["status"] == "failed"]
     assert failed == ["1"]  # gamma1 = -5
     error = expected["1"]["error"]
-    assert "gamma1" in error and "outside its range" in error
+    assert "gamma1" in error and "below the minimum 0" in error
     assert "failed" in page.row_attributes["study-table"]["1"]["class"].split()
     (line,) = page.rows["study-table"]["error of 1"]
     assert line == "run 1 failed: " + " ".join(error.split())
