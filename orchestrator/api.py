@@ -11,10 +11,13 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
+from .errors import ScenarioError
 from .master import Master
 from .report import write_run_report
 from .results import Result, build_dataframe, run_summary, write_results
+from .exchange import build_layout
 from .scenario import Scenario, load_scenario, resolve_scenario_path, scenario_from_document
+from .snapshot import check_snapshot_fits, read_snapshot, snapshot_step
 from .ssp.reader import load_ssp
 from .ssp.writer import write_ssp
 from .system import System, build_system, parameter_values
@@ -56,7 +59,8 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
         overrides: list[str] | dict | None = None, algorithm: str | None = None,
         step_s: float | None = None, stop_time_s: float | None = None,
         plots: bool = True, progress: bool = False, timing: bool = False,
-        fmu_logging: bool = False) -> Result:
+        fmu_logging: bool = False, snapshot_at_s: float | None = None,
+        snapshot_file: str | Path | None = None, from_snapshot: str | Path | None = None) -> Result:
     """Run a scenario (a built-in name such as ``"paper1"``, a path, or a dict).
 
     Everything is checked first: a bad scenario raises ScenarioError and writes
@@ -64,10 +68,22 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
     plots are written there. A run that stops early (FMU error, NaN) returns a Result
     with ``complete=False`` and its ``error``; the files are marked INCOMPLETE.
     ``overrides``: ``["motor_1.Rq=0.1128", ...]`` or ``{"motor_1.Rq": 0.1128}``.
+    ``snapshot_at_s`` and ``snapshot_file``: save the whole system at that time
+    (:mod:`orchestrator.snapshot`); ``from_snapshot``: continue from a snapshot file,
+    a fork when the scenario changes signals, tunable parameters or the stop time.
     """
     system = prepare(scenario, overrides, algorithm, step_s, stop_time_s)
     sc = system.scenario
-    data = Master(system, logging_on=fmu_logging).run(progress=progress, timing=timing)
+    if (snapshot_at_s is None) != (snapshot_file is None):
+        raise ScenarioError(sc.path, "--snapshot-at", "a snapshot needs both its time and its file")
+    if snapshot_at_s is not None:
+        snapshot_step(system, snapshot_at_s, "--snapshot-at")
+    restore = None
+    if from_snapshot is not None:
+        snapshot = read_snapshot(from_snapshot)
+        restore = (snapshot, check_snapshot_fits(snapshot, system, build_layout(system)))
+    data = Master(system, logging_on=fmu_logging).run(progress=progress, timing=timing, snapshot_at_s=snapshot_at_s,
+                                                      snapshot_file=snapshot_file, restore=restore)
     df = build_dataframe(data)
     params = parameter_values(system)
     summary = run_summary(data, sc.name, sc.method, sc.step_s)

@@ -2,6 +2,7 @@
 
     python -m orchestrator run SCENARIO [--out DIR] [--set comp.param=value ...]
                                         [--algorithm jacobi|gauss-seidel] [--step S]
+                                        [--snapshot-at T --snapshot FILE] [--from SNAPSHOT]
     python -m orchestrator validate SCENARIO
     python -m orchestrator list [SCENARIO_OR_FMU] [--json] [--brief]
     python -m orchestrator report DIR
@@ -68,7 +69,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else _default_out_dir(args.scenario)
     result = run(args.scenario, out_dir=out, overrides=args.set, algorithm=args.algorithm, step_s=args.step,
-                 stop_time_s=args.stop, plots=not args.no_plots, progress=not args.quiet)
+                 stop_time_s=args.stop, plots=not args.no_plots, progress=not args.quiet,
+                 snapshot_at_s=args.snapshot_at, snapshot_file=args.snapshot, from_snapshot=getattr(args, "from"))
     s = result.summary
     if not args.quiet:
         keys = ["distance_m", "top_speed_m_s", "time_to_standstill_s", "energy_from_line_J",
@@ -138,7 +140,8 @@ def _add_scenario_options(p: argparse.ArgumentParser) -> None:
                                     "scenario JSON or an .ssp")
     p.add_argument("--set", action="append", default=[], metavar="COMPONENT.NAME=VALUE",
                    help="override a parameter or start value (repeatable); VALUE is parsed as JSON")
-    p.add_argument("--algorithm", choices=["jacobi", "gauss-seidel"], help="master algorithm")
+    p.add_argument("--algorithm", choices=["jacobi", "gauss-seidel", "jacobi-iterative", "gauss-seidel-iterative"],
+                   help="master algorithm (the iterative ones repeat each step until the coupling values settle)")
     p.add_argument("--step", type=float, metavar="S", help="base communication step [s]")
 
 
@@ -154,6 +157,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--stop", type=float, metavar="T", help="stop time [s] (default: the scenario's)")
     r.add_argument("--no-plots", action="store_true", help="do not draw the PNG figures")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary print")
+    r.add_argument("--snapshot-at", type=float, metavar="T",
+                   help="save the whole system at time T [s] (with --snapshot FILE) and go on")
+    r.add_argument("--snapshot", metavar="FILE", help="the snapshot file --snapshot-at writes")
+    r.add_argument("--from", metavar="SNAPSHOT",
+                   help="continue from a snapshot file; with changed signals, tunable parameters (--set) or "
+                        "stop time this forks the saved run")
     r.set_defaults(func=_cmd_run)
 
     v = sub.add_parser("validate", help="check a scenario against its FMUs without running it")

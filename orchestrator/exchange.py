@@ -90,7 +90,7 @@ class ExchangeLayout:
 
     def stepping_order(self, method: str) -> list[str]:
         """Gauss-Seidel steps in its order; Jacobi in declaration order."""
-        return list(self.gauss_seidel_order) if method == "gauss-seidel" else list(self.components)
+        return list(self.gauss_seidel_order) if method.startswith("gauss-seidel") else list(self.components)
 
 
 class _SlotTable:

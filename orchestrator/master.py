@@ -32,17 +32,21 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from .adapters import FmuFactory, Instance, InstanceFactory
 from .errors import SimulationError
+from .errors import ScenarioError
 from .exchange import BUFFER_DTYPES, ExchangeLayout, build_layout
+from .iterative import ITERATIVE_METHODS, IterativeCoupling
 from .modeldesc import EXCHANGEABLE_KINDS
 from .progress import progress_meter
 from .results import RunData
 from .signals import SignalWriter, signal_writers, write_signals
+from .snapshot import Snapshot, snapshot_meta, snapshot_step, write_snapshot
 from .system import System
 
 log = logging.getLogger(__name__)
@@ -57,6 +61,8 @@ class StepEntry:
     set_inputs: Callable[[float], None]
     do_step: Callable[[float, float], None]
     get_outputs: Callable[[float], None]
+    save_state: Callable[[float], None] | None = None     # rollback (orchestrator.iterative)
+    restore_state: Callable[[float], None] | None = None
 
 
 def step_schedule(plan: list[StepEntry]) -> list[list[StepEntry]]:
@@ -261,51 +267,127 @@ class Master:
             if slots.size:
                 recorded.append((kind, self.buffers[kind], slots, np.zeros((n_rows, slots.size), dtype=BUFFER_DTYPES[kind])))
         plan = []
-        for name in self.layout.stepping_order(sc.method):
+        rollback = sc.method in ITERATIVE_METHODS
+        for name in self.layout.stepping_order(ITERATIVE_METHODS.get(sc.method, sc.method)):
             inst, multiple = self.instances[name], self.layout.components[name].step_multiple
-            plan.append(StepEntry(multiple, multiple * sc.step_s, inst.make_set_inputs(),
-                                  inst.make_do_step(timing), inst.make_get_outputs()))
+            entry = StepEntry(multiple, multiple * sc.step_s, inst.make_set_inputs(),
+                              inst.make_do_step(timing, rollback) if rollback else inst.make_do_step(timing),
+                              inst.make_get_outputs())
+            if rollback:
+                entry.save_state, entry.restore_state = inst.make_state_keeping()
+            plan.append(entry)
         extra_getters = [self.instances[n].make_get_outputs(extra=True)
                          for n, c in self.layout.components.items() if c.has_extra]
         return Stepping(self.layout, self.buffers, plan, self.signals, sc.start_time_s, sc.step_s, n_steps, dec,
                         np.zeros(n_rows), recorded, extra_getters)
 
-    def run(self, progress: bool = False, timing: bool = False, engine: Engine | None = None) -> RunData:
+    def run(self, progress: bool = False, timing: bool = False, engine: Engine | None = None,
+            snapshot_at_s: float | None = None, snapshot_file: str | Path | None = None,
+            restore: tuple[Snapshot, list] | None = None) -> RunData:
         """Initialize and step to the stop time. A SimulationError (a failed FMI call,
         a NaN, an FMU that cannot be loaded) does not raise: the returned RunData is
-        then marked incomplete and holds what was recorded until then."""
+        then marked incomplete and holds what was recorded until then.
+
+        ``snapshot_at_s`` with ``snapshot_file``: save the whole system there at that
+        time (:mod:`orchestrator.snapshot`) and go on. ``restore``: a snapshot and
+        the tunable parameters the fork changes (from
+        :func:`~orchestrator.snapshot.check_snapshot_fits`): continue from there."""
         sc = self.sc
         wall0 = time.perf_counter()
+        iteration = None
+        if sc.method in ITERATIVE_METHODS:
+            # rollback needs the Python engine (a native engine passed in is not used)
+            if engine is not None:
+                log.info("%s runs on the Python engine", sc.method)
+            iteration = IterativeCoupling(ITERATIVE_METHODS[sc.method] == "gauss-seidel", sc.iteration_tolerance,
+                                          sc.max_iterations)
+            engine = iteration
         step_engine = engine or PYTHON_ENGINES[sc.method]
+        k_snapshot = snapshot_step(self.system, snapshot_at_s, "--snapshot-at") if snapshot_at_s is not None else None
         fmu_time = [0.0] if timing else None
         error = None
         stepping = None
         try:
             self.initialize()
+            if iteration is not None:
+                self.check_rollback_possible()
             stepping = self.prepare_stepping(fmu_time)
-            stepping.record(sc.start_time_s)
-            self._step_all(stepping, step_engine, progress)
+            if restore is not None:
+                self.restore_snapshot(stepping, *restore)
+            else:
+                stepping.record(sc.start_time_s)
+            if k_snapshot is not None and k_snapshot >= stepping.k_done:
+                self._step_all(stepping, step_engine, progress, k_snapshot)
+                self.save_snapshot(stepping, snapshot_file)
+            self._step_all(stepping, step_engine, progress, stepping.n_steps)
         except SimulationError as e:
             error = str(e)
             log.error("run stopped: %s", error)
         finally:
             self.cleanup()
-        return self._run_data(stepping, error, time.perf_counter() - wall0, fmu_time)
+        data = self._run_data(stepping, error, time.perf_counter() - wall0, fmu_time)
+        if iteration is not None:
+            iteration.log_outcome()
+            data.coupling = {"iteration": iteration.stats.as_summary()}
+        return data
+
+    def check_rollback_possible(self) -> None:
+        """ScenarioError when a component cannot get and set its FMU state."""
+        for name, inst in self.instances.items():
+            if not inst.can_get_and_set_state():
+                raise ScenarioError(self.sc.path, "$.algorithm.method",
+                                    f"{self.sc.method} repeats steps from saved FMU states, but component {name!r} "
+                                    f"({self.system.components[name].spec.fmu}) cannot get and set its state "
+                                    f"(canGetAndSetFMUstate is false); use \"jacobi\" or \"gauss-seidel\"")
+
+    # -- snapshots ---------------------------------------------------------------
+    def save_snapshot(self, stepping: Stepping, path: str | Path) -> Path:
+        """Write the whole system as it stands after ``stepping.k_done`` base steps."""
+        t = stepping.start_s + stepping.k_done * stepping.step_s
+        states = {name: inst.serialize_state(t) for name, inst in self.instances.items()}
+        adapter_states = {name: inst.adapter_state() for name, inst in self.instances.items()}
+        meta = snapshot_meta(self.system, self.layout, t, stepping.k_done, stepping.row, adapter_states)
+        rows = {kind: recorded[: stepping.row] for kind, _, _, recorded in stepping.recorded}
+        written = write_snapshot(path, meta, self.buffers, stepping.times[: stepping.row], rows, states)
+        log.info("snapshot at t = %g s written to %s", t, written)
+        return written
+
+    def restore_snapshot(self, stepping: Stepping, snapshot: Snapshot, changed: list) -> None:
+        """Set every FMU, the buffers and the recording to the snapshot (after
+        initialize), then the tunable parameters the fork changes."""
+        t, row = snapshot.time_s, snapshot.meta["row"]
+        for name, inst in self.instances.items():
+            inst.restore_serialized_state(snapshot.fmu_states[name], t)
+            inst.set_adapter_state(snapshot.meta["components"][name]["adapter_state"], t)
+        for kind, buffer in self.buffers.items():
+            buffer[:] = snapshot.buffers[kind]  # in place: the adapters' ctypes views share this memory
+        stepping.times[:row] = snapshot.times
+        for kind, _, _, recorded in stepping.recorded:
+            recorded[:row] = snapshot.recorded_rows[kind]
+        stepping.row, stepping.k_done = row, snapshot.k_done
+        for component, var, value in changed:
+            self.instances[component].set_value(var, value, t)
+            log.info("fork: %s.%s = %r from t = %g s", component, var.name, value, t)
+        for component in dict.fromkeys(c for c, _, _ in changed):  # outputs that feed through the new values
+            self.instances[component].make_get_outputs()(t)
+        write_signals(self.signals, self.buffers["real"], t)  # a fork's signals from the snapshot time on
 
     @staticmethod
-    def _step_all(stepping: Stepping, engine: Engine, progress: bool) -> None:
-        """All base steps, in chunks of 1/200 of the run when a progress bar is shown."""
-        n_steps = stepping.n_steps
+    def _step_all(stepping: Stepping, engine: Engine, progress: bool, k_end: int) -> None:
+        """Base steps from ``stepping.k_done`` to ``k_end``, in chunks of 1/200 of the
+        run when a progress bar is shown."""
+        n_steps, k_begin = stepping.n_steps, stepping.k_done
         # short runs (under 20 000 steps) show no display
-        bar = progress_meter(n_steps, "step", "simulating", time_per_unit_s=stepping.step_s,
-                             start_time_s=stepping.start_s) if progress and n_steps >= 20000 else None
-        chunk = max(1, n_steps // 200) if bar is not None else n_steps
+        bar = progress_meter(k_end - k_begin, "step", "simulating", time_per_unit_s=stepping.step_s,
+                             start_time_s=stepping.start_s + k_begin * stepping.step_s) \
+            if progress and k_end - k_begin >= 20000 else None
+        chunk = max(1, n_steps // 200) if bar is not None else max(1, k_end - k_begin)
         try:
-            for k in range(0, n_steps, chunk):
-                k_end = min(n_steps, k + chunk)
-                engine(stepping, k, k_end)
+            for k in range(k_begin, k_end, chunk):
+                k_stop = min(k_end, k + chunk)
+                engine(stepping, k, k_stop)
                 if bar is not None:
-                    bar.update(k_end - k)
+                    bar.update(k_stop - k)
         finally:
             if bar is not None:
                 bar.close()

@@ -36,6 +36,7 @@ class RunData:
     fmu_step_time_s: float | None = None
     units: dict[str, str] = field(default_factory=dict)
     descriptions: dict[str, str] = field(default_factory=dict)
+    coupling: dict[str, Any] | None = None   # what an iterative or step-controlled master reports
 
 
 @dataclass
@@ -64,7 +65,7 @@ def build_dataframe(run: RunData) -> pd.DataFrame:
 def run_summary(run: RunData, scenario_name: str, method: str, step_s: float) -> dict[str, Any]:
     """How the run went: scenario, algorithm, time span, steps, wall time."""
     t = run.time_s
-    return {
+    summary = {
         "scenario": scenario_name,
         "complete": run.complete,
         "error": run.error,
@@ -76,6 +77,9 @@ def run_summary(run: RunData, scenario_name: str, method: str, step_s: float) ->
         "wall_time_s": run.wall_time_s,
         "real_time_factor": (float(t[-1] - t[0]) / run.wall_time_s) if len(t) > 1 and run.wall_time_s > 0 else None,
     }
+    if run.coupling:
+        summary["coupling"] = run.coupling
+    return summary
 
 
 # ---------------------------------------------------------------------------------

@@ -97,6 +97,8 @@ class Scenario:
     step_s: float = 1e-3
     order: list[str] | None = None
     init_iterations: int = 20
+    iteration_tolerance: float = 1e-6   # jacobi-iterative, gauss-seidel-iterative
+    max_iterations: int = 10
     record: str | list[VarRef] = "outputs"
     decimation: int = 1
     plots: list[int] | None = None
@@ -301,6 +303,8 @@ def parse_scenario(doc: dict, path: Path) -> Scenario:
         components=components, connections=connections, signals=signals,
         method=alg.get("method", "gauss-seidel"), step_s=float(alg.get("step_s", 1e-3)),
         order=alg.get("order"), init_iterations=alg.get("init_iterations", 20),
+        iteration_tolerance=float(alg.get("iteration", {}).get("tolerance", 1e-6)),
+        max_iterations=alg.get("iteration", {}).get("max_iterations", 10),
         record=record, decimation=rec.get("decimation", 1), plots=doc.get("plots"), raw=doc,
     )
 

@@ -25,8 +25,8 @@ LAYERS = [
     ["scenario", "results", "progress"],             # JSON -> Scenario; generic results
     ["system", "traction.", "listing"],              # build + check; railway KPIs and figures; listings
     ["exchange"],                                    # buffer layout of a built system
-    ["signals", "ssp."],                             # signal tables; SSP reader and writer
-    ["adapters."],                                   # FMI adapters behind one protocol
+    ["signals", "ssp.", "snapshot"],                 # signal tables; SSP reader and writer; system snapshots
+    ["adapters.", "iterative"],                      # FMI adapters behind one protocol; iterative coupling engine
     ["master"],                                      # initialize and step
     ["report."],                                     # the HTML report of a run's folder
     ["api"],                                         # ties everything together

@@ -7,18 +7,22 @@ Time step h = 0.5 s so that every time t = k*h is exact in binary.
 """
 from __future__ import annotations
 
+import copy
 import logging
 import math
+import pickle
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from orchestrator.adapters.blocks import check_status
-from orchestrator.errors import FMULoadError, SimulationError
+from orchestrator.errors import FMULoadError, ScenarioError, SimulationError
+from orchestrator.exchange import build_layout
 from orchestrator.master import Master, gauss_seidel_steps, step_schedule, StepEntry
 from orchestrator.modeldesc import Variable
 from orchestrator.scenario import ComponentSpec, Scenario
+from orchestrator.snapshot import check_snapshot_fits, read_snapshot
 from orchestrator.system import Component, Connection, System
 
 H = 0.5
@@ -115,12 +119,54 @@ class FakeLogs:
 
 
 class FakeInstance:
-    """Implements orchestrator.adapters.Instance over a fake model."""
+    """Implements orchestrator.adapters.Instance over a fake model; its FMU state is
+    a copy of the model's attributes (and the inputs last set)."""
 
-    def __init__(self, comp: Component, model, calls: list, logs: FakeLogs):
+    def __init__(self, comp: Component, model, calls: list, logs: FakeLogs, keeps_state: bool = True):
         self.name, self.model, self.calls, self.logs = comp.name, model, calls, logs
         self.mode = "instantiated"
         self.inputs: dict[str, float] = {}
+        self.keeps_state = keeps_state
+
+    def can_get_and_set_state(self):
+        return self.keeps_state
+
+    def _state(self):
+        return copy.deepcopy((vars(self.model), self.inputs))
+
+    def _set_state(self, state):
+        model_vars, inputs = copy.deepcopy(state)
+        vars(self.model).clear()
+        vars(self.model).update(model_vars)
+        self.inputs = inputs
+
+    def make_state_keeping(self):
+        kept = []
+
+        def save(t):
+            kept[:] = [self._state()]
+            self.calls.append(("save_state", self.name, t))
+
+        def restore(t):
+            self._set_state(kept[0])
+            self.calls.append(("restore_state", self.name, t))
+        return save, restore
+
+    def serialize_state(self, t):
+        return pickle.dumps(self._state())
+
+    def restore_serialized_state(self, data, t):
+        self._set_state(pickle.loads(data))
+        self.calls.append(("restore_serialized_state", self.name, t))
+
+    def adapter_state(self):
+        return {}
+
+    def set_adapter_state(self, state, t):
+        pass
+
+    def set_value(self, var, value, t):
+        self.calls.append(("set_value", self.name, var.name, value, t))
 
     def bind(self, buffers, layout):
         real = layout.kinds["real"]
@@ -153,7 +199,7 @@ class FakeInstance:
             self.calls.append(("get_outputs", self.name, t, self.mode))
         return get_outputs
 
-    def make_do_step(self, timing=None):
+    def make_do_step(self, timing=None, rollback=False):
         def do_step(t, h):
             self.calls.append(("do_step", self.name, t, h))
             status = self.model.step(self.inputs, t, h)
@@ -168,8 +214,8 @@ class FakeInstance:
 
 
 class FakeFactory:
-    def __init__(self, models: dict, fail_to_open: str | None = None):
-        self.models, self.fail_to_open = models, fail_to_open
+    def __init__(self, models: dict, fail_to_open: str | None = None, without_state: tuple = ()):
+        self.models, self.fail_to_open, self.without_state = models, fail_to_open, without_state
         self.calls: list = []
         self.logs = FakeLogs()
         self.closed = False
@@ -177,7 +223,8 @@ class FakeFactory:
     def open(self, comp):
         if comp.name == self.fail_to_open:
             raise FMULoadError(comp.name, "fmi2Instantiate", 0.0, "cannot be loaded: fake")
-        return FakeInstance(comp, self.models[comp.name], self.calls, self.logs)
+        return FakeInstance(comp, self.models[comp.name], self.calls, self.logs,
+                            keeps_state=comp.name not in self.without_state)
 
     def close(self):
         self.closed = True
@@ -413,3 +460,136 @@ def test_another_engine_can_run_chunks_of_steps():
     assert chunks == [(0, 3), (3, 6), (6, 7)]
     for name in reference.columns:
         np.testing.assert_array_equal(data.columns[name], reference.columns[name])
+
+
+# ---------------------------------------------------------------------------------
+# iterative coupling with rollback (orchestrator.iterative)
+
+
+class WeightedSum:
+    """Direct feedthrough of two inputs, no state: y = weight * u + v."""
+    inputs, outputs = ("u", "v"), ("y",)
+
+    def __init__(self, weight):
+        self.weight = weight
+
+    def values(self, u):
+        return {"y": self.weight * u["u"] + u["v"]}
+
+    def step(self, u, t, h):
+        return 0
+
+
+def feedthrough_loop():
+    """a.y = 0.5 * b.y + c.y and b.y = a.y: an algebraic loop driven by the counter
+    c. Solved together (monolithically) at every instant: a.y = 0.5 * a.y + c.y, so
+    a.y = 2 * c.y, and c.y(t_k) = k."""
+    models = {"c": Counter(), "a": WeightedSum(0.5), "b": Affine(1.0, 0.0)}
+    connections = [("c.y", "a.v"), ("b.y", "a.u"), ("a.y", "b.u")]
+    return models, connections
+
+
+def run_loop(method, n, tolerance=1e-10, max_iterations=100, without_state=()):
+    models, connections = feedthrough_loop()
+    factory = FakeFactory(models, without_state=without_state)
+    system = fake_system(models, connections, method, n, order=["c", "a", "b"])
+    system.scenario.iteration_tolerance, system.scenario.max_iterations = tolerance, max_iterations
+    return Master(system, factory=factory).run(), factory
+
+
+@pytest.mark.parametrize("method", ["jacobi-iterative", "gauss-seidel-iterative"])
+def test_iteration_converges_to_the_monolithic_solution(method):
+    n, tolerance = 6, 1e-10
+    data, factory = run_loop(method, n, tolerance)
+    assert data.complete, data.error
+    monolithic = np.array([2.0 * k for k in range(n + 1)])
+    # the fixed-point error shrinks by the loop gain r per pass (Gauss-Seidel: r = 0.5;
+    # Jacobi: r = sqrt(0.5), a and b alternate): when a pass changes y by less than
+    # tolerance*max(1, |y|), the error left is at most r/(1 - r) < 2.5 times that
+    bound = 2.5 * tolerance
+    np.testing.assert_allclose(data.columns["a.y"], monolithic, rtol=bound, atol=bound)
+    np.testing.assert_allclose(data.columns["b.y"], monolithic, rtol=bound, atol=bound)
+    stats = data.coupling["iteration"]
+    assert stats["steps"] == n and stats["steps_not_converged"] == 0
+    # every repeated pass started from the saved state: c counted each step once
+    assert list(data.columns["c.y"]) == [float(k) for k in range(n + 1)]
+    assert len(factory.of("save_state", "c")) == n
+    assert len(factory.of("restore_state", "c")) == stats["passes"] - n
+
+
+def test_plain_jacobi_lags_one_step_in_the_same_loop():
+    """Jacobi holds the inputs from t_k: a.y(t_k+1) = 0.5 * b.y(t_k) + k and
+    b.y(t_k+1) = a.y(t_k), from a = b = 0 at t_0 (the initialization sweeps settle
+    at a = 2 * 0 = 0)."""
+    n = 6
+    data, _ = run_loop("jacobi", n)
+    a, b = [0.0], [0.0]
+    for k in range(n):
+        a.append(0.5 * b[k] + k)
+        b.append(a[k])
+    assert list(data.columns["a.y"]) == a
+    lag = np.array(a) - np.array([2.0 * k for k in range(n + 1)])
+    assert np.all(np.abs(lag[1:]) >= 1.0)  # at least half a count behind the loop's solution at every step
+
+
+def test_an_iteration_limit_keeps_the_last_pass_and_counts_the_step(caplog):
+    n = 4
+    with caplog.at_level(logging.WARNING, logger="orchestrator.iterative"):
+        data, _ = run_loop("jacobi-iterative", n, tolerance=1e-12, max_iterations=3)
+    assert data.complete
+    assert data.coupling["iteration"]["steps_not_converged"] == n
+    assert data.coupling["iteration"]["passes"] == 3 * n
+    assert "4 of 4 steps not converged within 3 iterations" in caplog.text
+
+
+def test_iteration_is_refused_for_a_component_without_state():
+    with pytest.raises(ScenarioError, match=r"component 'b' .*canGetAndSetFMUstate is false"):
+        run_loop("gauss-seidel-iterative", 2, without_state=("b",))
+
+
+# ---------------------------------------------------------------------------------
+# snapshots (orchestrator.snapshot)
+
+
+def test_a_run_restored_from_a_snapshot_continues_exactly(tmp_path):
+    """Counter -> Hold, 10 steps, snapshot after 4: the restored run steps only
+    k = 4..9 and its result equals the uninterrupted one."""
+    n, snapshot_file = 10, tmp_path / "at2.snapshot"
+    models = {"a": Counter(), "b": Hold()}
+    whole, _ = run_fake(models, [("a.y", "b.u")], "gauss-seidel", n)
+    first = FakeFactory({"a": Counter(), "b": Hold()})
+    system = fake_system(first.models, [("a.y", "b.u")], "gauss-seidel", n)
+    Master(system, factory=first).run(snapshot_at_s=4 * H, snapshot_file=snapshot_file)
+    assert snapshot_file.exists()
+
+    second = FakeFactory({"a": Counter(), "b": Hold()})
+    system = fake_system(second.models, [("a.y", "b.u")], "gauss-seidel", n)
+    snapshot = read_snapshot(snapshot_file)
+    assert snapshot.time_s == 4 * H and snapshot.k_done == 4
+    changed = check_snapshot_fits(snapshot, system, build_layout(system))
+    assert changed == []
+    restored = Master(system, factory=second).run(restore=(snapshot, changed))
+    assert restored.complete, restored.error
+    assert [c[2] for c in second.of("do_step", "a")] == [k * H for k in range(4, n)]
+    np.testing.assert_array_equal(restored.time_s, whole.time_s)
+    for ref, column in whole.columns.items():
+        np.testing.assert_array_equal(restored.columns[ref], column, err_msg=ref)
+
+
+def test_a_snapshot_off_the_grid_or_after_the_stop_is_refused(tmp_path):
+    system = fake_system({"a": Counter()}, [], "jacobi", 4)
+    for t in (0.3, 5 * H, 0.0):
+        with pytest.raises(ScenarioError, match="not a communication point"):
+            Master(system, factory=FakeFactory({"a": Counter()})).run(snapshot_at_s=t, snapshot_file=tmp_path / "s")
+
+
+def test_a_snapshot_of_another_system_is_refused(tmp_path):
+    snapshot_file = tmp_path / "s"
+    system = fake_system({"a": Counter(), "b": Hold()}, [("a.y", "b.u")], "jacobi", 4)
+    Master(system, factory=FakeFactory({"a": Counter(), "b": Hold()})).run(snapshot_at_s=H, snapshot_file=snapshot_file)
+    other = fake_system({"a": Counter()}, [], "jacobi", 4)
+    with pytest.raises(ScenarioError, match="components"):
+        check_snapshot_fits(read_snapshot(snapshot_file), other, build_layout(other))
+    with pytest.raises(ScenarioError, match="not a snapshot file"):
+        (tmp_path / "junk").write_text("junk")
+        read_snapshot(tmp_path / "junk")

@@ -63,9 +63,9 @@
     X(T_REAL, a_ref_max, C_PARAMETER, V_FIXED, I_EXACT, 1.5, 0, INF, "m/s2", "Upper limit of the acceleration reference") \
     X(T_REAL, a_ref_min, C_PARAMETER, V_FIXED, I_EXACT, -1.5, -INF, 0, "m/s2", "Lower limit of the acceleration reference (strongest service braking)") \
     X(T_REAL, tau_meas, C_PARAMETER, V_FIXED, I_EXACT, 0.05, 1e-4, INF, "s", "Time constant of each of the two low-pass filters on the wheel-speed-based linear speed r0*omega_w; a_meas is the derivative of the filtered speed (paper section 1); 35 degrees of lag at 1 Hz") \
-    X(T_REAL, kp_a, C_PARAMETER, V_FIXED, I_EXACT, 0.3, 0, INF, "1", "Proportional gain of the acceleration PI, relative to the loop mass: kp_a*m_loop*r0/(2*ng) N.m per m/s2 of error per group") \
-    X(T_REAL, ki_a, C_PARAMETER, V_FIXED, I_EXACT, 6.28, 0, INF, "1/s", "Integral gain of the acceleration PI, relative to the loop mass; with the static plant a = 2*ng*torque/(r0*m_loop) it is the crossover, 6.28 1/s = 1 Hz (decision 14; phase margin about 70 degrees with tau_meas)") \
-    X(T_REAL, ff_gain, C_PARAMETER, V_FIXED, I_EXACT, 1.0, 0, INF, "1", "Weight of the mass feedforward m_loop*a_ref*r0/(2*ng) in the torque demand (0 = PI only)") \
+    X(T_REAL, kp_a, C_PARAMETER, V_TUNABLE, I_EXACT, 0.3, 0, INF, "1", "Proportional gain of the acceleration PI, relative to the loop mass: kp_a*m_loop*r0/(2*ng) N.m per m/s2 of error per group; tunable (a gain may change during the run, e.g. in a fork from a snapshot)") \
+    X(T_REAL, ki_a, C_PARAMETER, V_TUNABLE, I_EXACT, 6.28, 0, INF, "1/s", "Integral gain of the acceleration PI, relative to the loop mass; with the static plant a = 2*ng*torque/(r0*m_loop) it is the crossover, 6.28 1/s = 1 Hz (decision 14; phase margin about 70 degrees with tau_meas)") \
+    X(T_REAL, ff_gain, C_PARAMETER, V_TUNABLE, I_EXACT, 1.0, 0, INF, "1", "Weight of the mass feedforward m_loop*a_ref*r0/(2*ng) in the torque demand (0 = PI only)") \
     X(T_REAL, k_aw, C_PARAMETER, V_FIXED, I_EXACT, 10.0, 0, INF, "1/s", "Back-calculation anti-windup rate of the acceleration PI (tracking time 0.1 s); also the rate at which an idle integrator is bled to zero") \
     X(T_REAL, f_brake_max, C_PARAMETER, V_FIXED, I_EXACT, 1.2e5, 0, INF, "N", "Largest mechanical brake force the blending may demand (about 1.8 m/s2 on the Table 1 vehicle)") \
     X(T_REAL, f_hold, C_PARAMETER, V_FIXED, I_EXACT, 3.0e4, 0, INF, "N", "Mechanical brake force that holds the vehicle at standstill (holds it on 40 per mille with the Table 1 mass)") \

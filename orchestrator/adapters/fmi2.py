@@ -19,6 +19,7 @@ from ..modeldesc import Variable
 from ..system import Component
 from .blocks import CTYPES, Block, buffer_view, check_status, input_block
 from .logger import FmuLogs
+from .state import FmuStateCalls
 
 _TYPE_NAMES = {"real": "Real", "integer": "Integer", "boolean": "Boolean"}
 
@@ -43,6 +44,7 @@ class Fmi2Instance:
         self.c = self.fmu.component
         self.f = self.fmu._functions  # raw ctypes pointers, argtypes set by fmpy
         self.time = 0.0
+        self.states = FmuStateCalls(2, self.f, self.c, self.check)
 
     def check(self, status: int, call: str, t: float) -> None:
         check_status(self.name, self.logs, status, call, t)
@@ -77,9 +79,38 @@ class Fmi2Instance:
 
     def free(self) -> None:
         if self.c is not None:
+            self.states.free()
             self.f["fmi2FreeInstance"](self.c)
             self.c = None
         self.fmu.freeLibrary()
+
+    # -- FMU state: rollback and snapshots (orchestrator.adapters.state) ----------
+    def can_get_and_set_state(self) -> bool:
+        md = self.comp.md
+        interface = md.coSimulation if self.comp.interface == "cs" else md.modelExchange
+        return bool(interface.canGetAndSetFMUstate)
+
+    def can_serialize_state(self) -> bool:
+        md = self.comp.md
+        interface = md.coSimulation if self.comp.interface == "cs" else md.modelExchange
+        return bool(interface.canSerializeFMUstate)
+
+    def make_state_keeping(self) -> tuple[Callable[[float], None], Callable[[float], None]]:
+        """(save(t), restore(t)): keep the FMU state in one slot, and go back to it."""
+        return self.states.make_keeping()
+
+    def serialize_state(self, t: float) -> bytes:
+        return self.states.serialize(t)
+
+    def restore_serialized_state(self, data: bytes, t: float) -> None:
+        self.states.restore_serialized(data, t)
+
+    def adapter_state(self) -> dict:
+        """What the adapter itself holds between steps beyond the FMU state (JSON data)."""
+        return {}
+
+    def set_adapter_state(self, state: dict, t: float) -> None:
+        """Restore :meth:`adapter_state` after the FMU state was restored."""
 
     # -- exchange blocks -------------------------------------------------------
     def bind(self, buffers: dict[str, np.ndarray], layout: ComponentLayout) -> None:

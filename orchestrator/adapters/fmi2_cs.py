@@ -14,13 +14,16 @@ class Fmi2CoSimulation(Fmi2Instance):
 
     fmpy_class = fmi2.FMU2Slave
 
-    def make_do_step(self, timing: list | None = None) -> Callable[[float, float], None]:
+    def make_do_step(self, timing: list | None = None, rollback: bool = False) -> Callable[[float, float], None]:
         """do_step(t, h): one ``fmi2DoStep`` from t over h (inputs already set);
-        with ``timing``, the time spent inside the FMU is added to ``timing[0]``."""
+        with ``timing``, the time spent inside the FMU is added to ``timing[0]``.
+        ``rollback``: the master may set an earlier FMU state afterwards
+        (noSetFMUStatePriorToCurrentPoint = false)."""
         c, check, do_step = self.c, self.check, self.f["fmi2DoStep"]
+        no_earlier_state = 0 if rollback else 1
         if timing is None:
             def step(t, h):
-                s = do_step(c, t, h, 1)
+                s = do_step(c, t, h, no_earlier_state)
                 if s:
                     check(s, "fmi2DoStep", t)
             return step
@@ -28,7 +31,7 @@ class Fmi2CoSimulation(Fmi2Instance):
 
         def step_timed(t, h):
             t0 = clock()
-            s = do_step(c, t, h, 1)
+            s = do_step(c, t, h, no_earlier_state)
             timing[0] += clock() - t0
             if s:
                 check(s, "fmi2DoStep", t)

@@ -59,8 +59,39 @@ class Fmi2ModelExchange(Fmi2Instance):
         if self._nz:
             f["fmi2GetEventIndicators"](c, self._z_prev, self._nz)
 
-    def make_do_step(self, timing: list | None = None) -> Callable[[float, float], None]:
-        """do_step(t, h): integrate from t over h (inputs already set)."""
+    # -- FMU state: the integrator's copies follow a restored FMU state --------------
+    def _reread_after_restore(self, t: float) -> None:
+        """The restored FMU's continuous states into the RK4's array, its event
+        indicators as the reference for the next sign test."""
+        if self._nx:
+            self.check(self.f["fmi2GetContinuousStates"](self.c, self._x, self._nx), "fmi2GetContinuousStates", t)
+        if self._nz:
+            self.f["fmi2GetEventIndicators"](self.c, self._z_prev, self._nz)
+
+    def make_state_keeping(self):
+        save_fmu, restore_fmu = super().make_state_keeping()
+        kept = [math.inf]
+
+        def save(t):
+            save_fmu(t)
+            kept[0] = self._next_event
+
+        def restore(t):
+            restore_fmu(t)
+            self._next_event = kept[0]
+            self._reread_after_restore(t)
+        return save, restore
+
+    def adapter_state(self) -> dict:
+        return {"next_event_time_s": self._next_event}
+
+    def set_adapter_state(self, state: dict, t: float) -> None:
+        self._next_event = float(state["next_event_time_s"])
+        self._reread_after_restore(t)
+
+    def make_do_step(self, timing: list | None = None, rollback: bool = False) -> Callable[[float, float], None]:
+        """do_step(t, h): integrate from t over h (inputs already set); the master's
+        own integrator needs nothing else for ``rollback``."""
         f, c, check = self.f, self.c, self.check
         nx, nz = self._nx, self._nz
         set_time, set_x, get_dx = f["fmi2SetTime"], f["fmi2SetContinuousStates"], f["fmi2GetDerivatives"]

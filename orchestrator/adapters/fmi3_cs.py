@@ -18,6 +18,7 @@ from ..modeldesc import Variable
 from ..system import Component
 from .blocks import CTYPES, Block, buffer_view, check_status, input_block
 from .logger import FmuLogs
+from .state import FmuStateCalls
 
 #: kind -> (FMI 3.0 type name in the function names, ctypes element type)
 FMI3_TYPES = {"real": ("Float64", c_double), "integer": ("Int32", ctypes.c_int32), "boolean": ("Boolean", ctypes.c_bool)}
@@ -47,6 +48,7 @@ class Fmi3CoSimulation:
         self.f = self.fmu._functions
         self._flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), c_double())
         self.time = 0.0
+        self.states = FmuStateCalls(3, self.f, self.c, self.check)
 
     def check(self, status: int, call: str, t: float) -> None:
         check_status(self.name, self.logs, status, call, t)
@@ -77,9 +79,33 @@ class Fmi3CoSimulation:
 
     def free(self) -> None:
         if self.c is not None:
+            self.states.free()
             self.f["fmi3FreeInstance"](self.c)
             self.c = None
         self.fmu.freeLibrary()
+
+    # -- FMU state: rollback and snapshots (orchestrator.adapters.state) ----------
+    def can_get_and_set_state(self) -> bool:
+        return bool(self.comp.md.coSimulation.canGetAndSetFMUstate)
+
+    def can_serialize_state(self) -> bool:
+        return bool(self.comp.md.coSimulation.canSerializeFMUstate)
+
+    def make_state_keeping(self) -> tuple[Callable[[float], None], Callable[[float], None]]:
+        """(save(t), restore(t)): keep the FMU state in one slot, and go back to it."""
+        return self.states.make_keeping()
+
+    def serialize_state(self, t: float) -> bytes:
+        return self.states.serialize(t)
+
+    def restore_serialized_state(self, data: bytes, t: float) -> None:
+        self.states.restore_serialized(data, t)
+
+    def adapter_state(self) -> dict:
+        return {}
+
+    def set_adapter_state(self, state: dict, t: float) -> None:
+        """Nothing beyond the FMU state."""
 
     def bind(self, buffers: dict[str, np.ndarray], layout: ComponentLayout) -> None:
         """Pre-build the value-reference and value arrays of this instance."""
@@ -139,9 +165,11 @@ class Fmi3CoSimulation:
                     target[:] = view
         return get_outputs
 
-    def make_do_step(self, timing: list | None = None) -> Callable[[float, float], None]:
-        """do_step(t, h): one ``fmi3DoStep`` (inputs already set)."""
+    def make_do_step(self, timing: list | None = None, rollback: bool = False) -> Callable[[float, float], None]:
+        """do_step(t, h): one ``fmi3DoStep`` (inputs already set); ``rollback``: the
+        master may set an earlier FMU state afterwards."""
         c, check, do_step = self.c, self.check, self.f["fmi3DoStep"]
+        no_earlier_state = not rollback
         event, terminate, early, last = (byref(x) for x in self._flags)
         terminate_flag = self._flags[1]
         clock = time.perf_counter
@@ -149,7 +177,7 @@ class Fmi3CoSimulation:
 
         def step(t, h):
             t0 = clock()
-            s = do_step(c, t, h, True, event, terminate, early, last)
+            s = do_step(c, t, h, no_earlier_state, event, terminate, early, last)
             spent[0] += clock() - t0
             if s:
                 check(s, "fmi3DoStep", t)
