@@ -41,6 +41,7 @@ from .adapters import FmuFactory, Instance, InstanceFactory
 from .errors import SimulationError
 from .errors import ScenarioError
 from .exchange import BUFFER_DTYPES, ExchangeLayout, build_layout
+from .extrapolation import SlopeTracker
 from .iterative import ITERATIVE_METHODS, IterativeCoupling
 from .modeldesc import EXCHANGEABLE_KINDS
 from .progress import progress_meter
@@ -63,6 +64,15 @@ class StepEntry:
     get_outputs: Callable[[float], None]
     save_state: Callable[[float], None] | None = None     # rollback (orchestrator.iterative)
     restore_state: Callable[[float], None] | None = None
+
+
+def inputs_with_derivatives(set_inputs: Callable[[float], None],
+                            set_derivatives: Callable[[float], None]) -> Callable[[float], None]:
+    """set_inputs(t) that also sets the inputs' slopes over the coming step."""
+    def set_inputs_and_slopes(t: float) -> None:
+        set_inputs(t)
+        set_derivatives(t)
+    return set_inputs_and_slopes
 
 
 def step_schedule(plan: list[StepEntry]) -> list[list[StepEntry]]:
@@ -93,6 +103,7 @@ class Stepping:
     schedule: list[list[StepEntry]] = field(default_factory=list)
     due: list[list[tuple]] = field(default_factory=list)
     finish_step: Callable[[int, float], None] | None = None
+    after_step: Callable[[float], None] | None = None   # e.g. the extrapolation's slopes, at t_next
 
     def __post_init__(self):
         self.schedule = step_schedule(self.plan)
@@ -117,8 +128,11 @@ class Stepping:
         real = buffers["real"]
         real_exchanged = real[: len(layout.slot_names["real"])]
         decimation, n_steps, record = self.decimation, self.n_steps, self.record
+        after_step = self.after_step
 
         def finish_step(k_done: int, t_next: float) -> None:
+            if after_step is not None:
+                after_step(t_next)
             for function, slot, buffer, position_slot in signals:
                 buffer[slot] = function(t_next if position_slot is None else real[position_slot])
             total = real_exchanged.sum()
@@ -191,6 +205,7 @@ class Master:
         self._factory = factory
         self.factory: InstanceFactory | None = None
         self.instances: dict[str, Instance] = {}
+        self.slopes: SlopeTracker | None = None
 
     # -- initialize --------------------------------------------------------------
     def initialize(self) -> None:
@@ -268,9 +283,20 @@ class Master:
                 recorded.append((kind, self.buffers[kind], slots, np.zeros((n_rows, slots.size), dtype=BUFFER_DTYPES[kind])))
         plan = []
         rollback = sc.method in ITERATIVE_METHODS
-        for name in self.layout.stepping_order(ITERATIVE_METHODS.get(sc.method, sc.method)):
+        slopes = self.slope_tracker() if sc.extrapolation == "linear" else None
+        base_method = ITERATIVE_METHODS.get(sc.method, sc.method)
+        stepped_before: set[int] = set()  # Gauss-Seidel: real slots already at t + h when a component steps
+        for name in self.layout.stepping_order(base_method):
             inst, multiple = self.instances[name], self.layout.components[name].step_multiple
-            entry = StepEntry(multiple, multiple * sc.step_s, inst.make_set_inputs(),
+            set_inputs = inst.make_set_inputs()
+            set_derivatives = inst.make_set_input_derivatives(slopes, stepped_before) if slopes is not None else None
+            if base_method == "gauss-seidel" and sc.method not in ITERATIVE_METHODS:
+                real = self.layout.components[name].kinds.get("real")
+                if real is not None:
+                    stepped_before = stepped_before | set(range(real.output_start, real.output_start + len(real.output_vrs)))
+            if set_derivatives is not None:
+                set_inputs = inputs_with_derivatives(set_inputs, set_derivatives)
+            entry = StepEntry(multiple, multiple * sc.step_s, set_inputs,
                               inst.make_do_step(timing, rollback) if rollback else inst.make_do_step(timing),
                               inst.make_get_outputs())
             if rollback:
@@ -279,7 +305,22 @@ class Master:
         extra_getters = [self.instances[n].make_get_outputs(extra=True)
                          for n, c in self.layout.components.items() if c.has_extra]
         return Stepping(self.layout, self.buffers, plan, self.signals, sc.start_time_s, sc.step_s, n_steps, dec,
-                        np.zeros(n_rows), recorded, extra_getters)
+                        np.zeros(n_rows), recorded, extra_getters,
+                        after_step=slopes.after_step if slopes is not None else None)
+
+    def slope_tracker(self) -> SlopeTracker:
+        """The slopes of the exchanged Real values for input extrapolation, with the
+        FMUs' own derivatives of their state outputs where they give them."""
+        real = self.buffers["real"]
+        time_signals = [(slot, function) for function, slot, buffer, position_slot in self.signals
+                        if buffer is real and position_slot is None]
+        self.slopes = SlopeTracker(real, len(self.layout.slot_names["real"]), self.sc.step_s, time_signals)
+        for inst in self.instances.values():
+            get_derivatives = inst.make_get_output_derivatives(self.slopes.slopes)
+            if get_derivatives is not None:
+                self.slopes.output_derivative_getters.append(get_derivatives)
+        self.slopes.start(self.sc.start_time_s)
+        return self.slopes
 
     def run(self, progress: bool = False, timing: bool = False, engine: Engine | None = None,
             snapshot_at_s: float | None = None, snapshot_file: str | Path | None = None,
@@ -295,6 +336,10 @@ class Master:
         sc = self.sc
         wall0 = time.perf_counter()
         iteration = None
+        if sc.method in ITERATIVE_METHODS and sc.extrapolation != "none":
+            raise ScenarioError(sc.path, "$.algorithm.extrapolation",
+                                f"{sc.method} sets each input to its end-of-step value in the repeated passes; "
+                                f"it is not combined with input extrapolation (use \"extrapolation\": \"none\")")
         if sc.method in ITERATIVE_METHODS:
             # rollback needs the Python engine (a native engine passed in is not used)
             if engine is not None:
@@ -348,7 +393,10 @@ class Master:
         adapter_states = {name: inst.adapter_state() for name, inst in self.instances.items()}
         meta = snapshot_meta(self.system, self.layout, t, stepping.k_done, stepping.row, adapter_states)
         rows = {kind: recorded[: stepping.row] for kind, _, _, recorded in stepping.recorded}
-        written = write_snapshot(path, meta, self.buffers, stepping.times[: stepping.row], rows, states)
+        master_arrays = {}
+        if self.slopes is not None:  # input extrapolation: the finite differences' history
+            master_arrays = {"slopes": self.slopes.slopes, "slopes_previous": self.slopes.previous}
+        written = write_snapshot(path, meta, self.buffers, stepping.times[: stepping.row], rows, states, master_arrays)
         log.info("snapshot at t = %g s written to %s", t, written)
         return written
 
@@ -365,6 +413,9 @@ class Master:
         for kind, _, _, recorded in stepping.recorded:
             recorded[:row] = snapshot.recorded_rows[kind]
         stepping.row, stepping.k_done = row, snapshot.k_done
+        if self.slopes is not None:
+            self.slopes.slopes[:] = snapshot.master_arrays["slopes"]
+            self.slopes.previous[:] = snapshot.master_arrays["slopes_previous"]
         for component, var, value in changed:
             self.instances[component].set_value(var, value, t)
             log.info("fork: %s.%s = %r from t = %g s", component, var.name, value, t)

@@ -99,6 +99,7 @@ class Scenario:
     init_iterations: int = 20
     iteration_tolerance: float = 1e-6   # jacobi-iterative, gauss-seidel-iterative
     max_iterations: int = 10
+    extrapolation: str = "none"         # "linear": inputs follow their slopes inside a step
     record: str | list[VarRef] = "outputs"
     decimation: int = 1
     plots: list[int] | None = None
@@ -305,6 +306,7 @@ def parse_scenario(doc: dict, path: Path) -> Scenario:
         order=alg.get("order"), init_iterations=alg.get("init_iterations", 20),
         iteration_tolerance=float(alg.get("iteration", {}).get("tolerance", 1e-6)),
         max_iterations=alg.get("iteration", {}).get("max_iterations", 10),
+        extrapolation=alg.get("extrapolation", "none"),
         record=record, decimation=rec.get("decimation", 1), plots=doc.get("plots"), raw=doc,
     )
 

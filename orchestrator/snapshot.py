@@ -50,6 +50,7 @@ class Snapshot:
     times: np.ndarray
     recorded_rows: dict[str, np.ndarray]      # kind -> rows recorded so far
     fmu_states: dict[str, bytes]               # component -> serialized FMU state
+    master_arrays: dict[str, np.ndarray]       # what the master's algorithms keep (input slopes)
 
     @property
     def time_s(self) -> float:
@@ -89,6 +90,7 @@ def snapshot_meta(system: System, layout: ExchangeLayout, time_s: float, k_done:
     return {
         "format": SNAPSHOT_FORMAT, "scenario": sc.name, "time_s": time_s, "k_done": k_done, "row": row,
         "start_time_s": sc.start_time_s, "step_s": sc.step_s, "decimation": sc.decimation, "method": sc.method,
+        "extrapolation": sc.extrapolation,
         "slot_names": layout.slot_names,
         "recorded": [c.variable.ref for c in layout.recorded],
         "components": {name: {"guid": getattr(comp.md, "guid", None), "fmi_major": comp.fmi_major,
@@ -99,7 +101,8 @@ def snapshot_meta(system: System, layout: ExchangeLayout, time_s: float, k_done:
 
 
 def write_snapshot(path: str | Path, meta: dict, buffers: dict[str, np.ndarray], times: np.ndarray,
-                   recorded_rows: dict[str, np.ndarray], fmu_states: dict[str, bytes]) -> Path:
+                   recorded_rows: dict[str, np.ndarray], fmu_states: dict[str, bytes],
+                   master_arrays: dict[str, np.ndarray]) -> Path:
     """Write a snapshot file; returns its path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -107,6 +110,7 @@ def write_snapshot(path: str | Path, meta: dict, buffers: dict[str, np.ndarray],
     arrays["times"] = times
     arrays.update({f"recorded_{kind}": rows for kind, rows in recorded_rows.items()})
     arrays.update({f"fmu_{name}": np.frombuffer(state, dtype=np.uint8) for name, state in fmu_states.items()})
+    arrays.update({f"master_{name}": array for name, array in master_arrays.items()})
     arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     with open(path, "wb") as file:  # a file object: numpy adds no .npz suffix
         np.savez(file, **arrays)
@@ -130,7 +134,8 @@ def read_snapshot(path: str | Path) -> Snapshot:
     buffers = {n[len("buffer_"):]: a for n, a in members.items() if n.startswith("buffer_")}
     rows = {n[len("recorded_"):]: a for n, a in members.items() if n.startswith("recorded_")}
     states = {n[len("fmu_"):]: a.tobytes() for n, a in members.items() if n.startswith("fmu_")}
-    return Snapshot(path, meta, buffers, members["times"], rows, states)
+    master = {n[len("master_"):]: a for n, a in members.items() if n.startswith("master_")}
+    return Snapshot(path, meta, buffers, members["times"], rows, states, master)
 
 
 def check_snapshot_fits(snapshot: Snapshot, system: System,
@@ -144,7 +149,8 @@ def check_snapshot_fits(snapshot: Snapshot, system: System,
         raise ScenarioError(path, what, problem + f" (a fork may change the stop time, signals and tunable "
                                                   f"parameters of scenario {sc.name!r} only)")
 
-    for key, now in (("start_time_s", sc.start_time_s), ("step_s", sc.step_s), ("decimation", sc.decimation)):
+    for key, now in (("start_time_s", sc.start_time_s), ("step_s", sc.step_s), ("decimation", sc.decimation),
+                     ("extrapolation", sc.extrapolation)):
         if meta[key] != now:
             refuse(key, f"the snapshot was taken with {key} = {meta[key]!r}, this run has {now!r}")
     if snapshot.time_s > sc.stop_time_s:

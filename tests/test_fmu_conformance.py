@@ -310,10 +310,43 @@ def test_unsupported_functions_return_error(loaded, model_identifier, capsys):
     s = start_cs(loaded, EXERCISES[model_identifier])
     d = s.dll
     assert d.fmi2GetDirectionalDerivative(s.component, None, 0, None, 0, None, None) == 3
-    assert d.fmi2SetRealInputDerivatives(s.component, None, 0, None, None) == 3
     assert d.fmi2CancelStep(s.component) == 3
     out = capsys.readouterr().out
     assert "not supported" in out
+    s.freeInstance()
+
+
+def test_input_and_output_derivatives(loaded, model_identifier, capsys):
+    """canInterpolateInputs: a first derivative of a Real input is taken, any other
+    order or a non-input is refused; maxOutputDerivativeOrder 1: the first derivative
+    of an output that is a state is the model's own derivative variable, an algebraic
+    output has none (Error)."""
+    ex = EXERCISES[model_identifier]
+    assert loaded.md.coSimulation.canInterpolateInputs and loaded.md.coSimulation.maxOutputDerivativeOrder == 1
+    s = start_cs(loaded, ex)
+    d = s.dll
+    one = lambda ctype, *v: (ctype * len(v))(*v)  # noqa: E731
+    real_inputs = [n for n in ex.inputs if loaded.vars[n].type == "Real"]
+    if real_inputs:
+        vr = one(ctypes.c_uint, loaded.vr(real_inputs[0]))
+        assert d.fmi2SetRealInputDerivatives(s.component, vr, 1, one(ctypes.c_int, 1), one(ctypes.c_double, 2.5)) == 0
+        assert d.fmi2SetRealInputDerivatives(s.component, vr, 1, one(ctypes.c_int, 2), one(ctypes.c_double, 1.0)) == 3
+    output = next(v for v in loaded.md.modelVariables if v.causality == "output" and v.type == "Real")
+    assert d.fmi2SetRealInputDerivatives(s.component, one(ctypes.c_uint, output.valueReference), 1,
+                                         one(ctypes.c_int, 1), one(ctypes.c_double, 1.0)) == 3
+    states = {u.variable.derivative.name: u.variable for u in loaded.md.derivatives}
+    value = one(ctypes.c_double, 0.0)
+    algebraic = False
+    for v in (v for v in loaded.md.modelVariables if v.causality == "output" and v.type == "Real"):
+        status = d.fmi2GetRealOutputDerivatives(s.component, one(ctypes.c_uint, v.valueReference), 1,
+                                                one(ctypes.c_int, 1), value)
+        if v.name in states:
+            assert status == 0
+            assert value[0] == s.getReal([states[v.name].valueReference])[0], v.name
+        else:
+            assert status == 3, v.name
+            algebraic = True
+    assert algebraic == ("only the first derivative of an output that is a state" in capsys.readouterr().out)
     s.freeInstance()
 
 

@@ -118,6 +118,63 @@ Status api_set_values(Instance *inst, const char *fn, const unsigned vr[], size_
     return ST_OK;
 }
 
+/* ---- input and output derivatives -------------------------------------------------- */
+
+/* First order only: inside the next doSteps the input follows value + slope * (t - t_step)
+ * (instance.c, core_inputs_at_time) until it is set again. All values are checked
+ * before any is stored. */
+Status api_set_input_derivatives(Instance *inst, const char *fn, const unsigned vr[], size_t nvr, const int order[],
+                                 const double value[]) {
+    if (!core_check_array(inst, fn, nvr, vr, "vr") || !core_check_array(inst, fn, nvr, order, "order") ||
+        !core_check_array(inst, fn, nvr, value, "value"))
+        return ST_ERROR;
+    if (inst->kind != KIND_CS) {
+        LOG_ERROR(inst, "%s: only for Co-Simulation", fn);
+        return ST_ERROR;
+    }
+    for (size_t i = 0; i < nvr; i++) {
+        if (core_real_input_index(vr[i]) < 0) {
+            LOG_ERROR(inst, "%s: value reference %u is not a Real input", fn, vr[i]);
+            return ST_ERROR;
+        }
+        if (order[i] != 1 || !isfinite(value[i])) {
+            LOG_ERROR(inst, "%s: input '%s': derivative of order %d = %g (only a finite first derivative is taken)",
+                      fn, MODEL_VARS[vr[i]].name, order[i], value[i]);
+            return ST_ERROR;
+        }
+    }
+    for (size_t i = 0; i < nvr; i++) core_set_input_slope(inst, vr[i], value[i]);
+    return ST_OK;
+}
+
+/* The index of vr among the states, or -1. */
+static int state_index(unsigned vr) {
+    for (int i = 0; i < NX; i++)
+        if (vr < NUMBER_OF_VARIABLES && MODEL_VARS[vr].offset == STATE_OFFSET[i]) return i;
+    return -1;
+}
+
+/* First order, of outputs that are states (their derivative is the model's own); an
+ * algebraic output has none here: the importer differences its values instead. */
+Status api_get_output_derivatives(Instance *inst, const char *fn, const unsigned vr[], size_t nvr, const int order[],
+                                  double value[]) {
+    if (!core_check_array(inst, fn, nvr, vr, "vr") || !core_check_array(inst, fn, nvr, order, "order") ||
+        !core_check_array(inst, fn, nvr, value, "value"))
+        return ST_ERROR;
+    for (size_t i = 0; i < nvr; i++) {
+        const int x = state_index(vr[i]);
+        if (vr[i] >= NUMBER_OF_VARIABLES || MODEL_VARS[vr[i]].causality != C_OUTPUT || x < 0 || order[i] != 1) {
+            LOG_ERROR(inst, "%s: value reference %u, order %d: only the first derivative of an output that is a state "
+                            "is given (an algebraic output's derivative is not computed by this model)", fn, vr[i],
+                      order[i]);
+            return ST_ERROR;
+        }
+    }
+    if (nvr > 0) core_update(inst);
+    for (size_t i = 0; i < nvr; i++) value[i] = REAL_AT(&inst->s.d, DERIVATIVE_OFFSET[state_index(vr[i])]);
+    return ST_OK;
+}
+
 /* ---- FMU state -------------------------------------------------------------------- */
 
 static Status out_of_memory(Instance *inst, const char *fn) {

@@ -81,6 +81,12 @@ Status api_set_values(Instance *inst, const char *fn, const unsigned vr[], size_
 typedef void *(*StateAllocate)(Instance *inst, size_t size);
 typedef void (*StateFree)(Instance *inst, void *state);
 
+/* Input and output derivatives (first order): canInterpolateInputs, maxOutputDerivativeOrder 1. */
+Status api_set_input_derivatives(Instance *inst, const char *fn, const unsigned vr[], size_t nvr, const int order[],
+                                 const double value[]);
+Status api_get_output_derivatives(Instance *inst, const char *fn, const unsigned vr[], size_t nvr, const int order[],
+                                  double value[]);
+
 Status api_get_state(Instance *inst, const char *fn, void **state, StateAllocate allocate);
 Status api_set_state(Instance *inst, const char *fn, const void *state);
 Status api_free_state(Instance *inst, void **state, StateFree release);

@@ -255,8 +255,8 @@ static int describe_fmi2(void) {
     source_files();
     printf("  </ModelExchange>\n");
     printf("  <CoSimulation modelIdentifier=\"%s\" canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\""
-           " canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"false\""
-           " maxOutputDerivativeOrder=\"0\" canRunAsynchronuously=\"false\" providesDirectionalDerivative=\"false\""
+           " canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"true\""
+           " maxOutputDerivativeOrder=\"1\" canRunAsynchronuously=\"false\" providesDirectionalDerivative=\"false\""
            " canNotUseMemoryManagementFunctions=\"false\" canBeInstantiatedOnlyOncePerProcess=\"false\""
            " needsExecutionTool=\"false\">\n", STR(MODEL_IDENTIFIER));
     source_files();
@@ -314,7 +314,7 @@ static int describe_fmi3(void) {
            " needsExecutionTool=\"false\"/>\n", STR(MODEL_IDENTIFIER));
     printf("  <CoSimulation modelIdentifier=\"%s\" canGetAndSetFMUState=\"true\" canSerializeFMUState=\"true\""
            " canHandleVariableCommunicationStepSize=\"true\" hasEventMode=\"false\" providesIntermediateUpdate=\"false\""
-           " canReturnEarlyAfterIntermediateUpdate=\"false\" maxOutputDerivativeOrder=\"0\""
+           " canReturnEarlyAfterIntermediateUpdate=\"false\" maxOutputDerivativeOrder=\"1\""
            " providesDirectionalDerivatives=\"false\" providesAdjointDerivatives=\"false\""
            " canBeInstantiatedOnlyOncePerProcess=\"false\" needsExecutionTool=\"false\"/>\n", STR(MODEL_IDENTIFIER));
     if (print_units()) return 1;

@@ -171,14 +171,14 @@ FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2V
 
 FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                                    const fmi2Integer order[], const fmi2Real value[]) {
-    ENTER("fmi2SetRealInputDerivatives", M_ANY);
-    UNSUPPORTED("fmi2SetRealInputDerivatives", "canInterpolateInputs=false");
+    ENTER("fmi2SetRealInputDerivatives", M_INIT | M_STEP);
+    RETURN(api_set_input_derivatives(inst, "fmi2SetRealInputDerivatives", vr, nvr, order, value));
 }
 
 FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                                     const fmi2Integer order[], fmi2Real value[]) {
-    ENTER("fmi2GetRealOutputDerivatives", M_ANY);
-    UNSUPPORTED("fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder=0");
+    ENTER("fmi2GetRealOutputDerivatives", M_INIT | M_STEP);
+    RETURN(api_get_output_derivatives(inst, "fmi2GetRealOutputDerivatives", vr, nvr, order, value));
 }
 
 FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c) {

@@ -355,8 +355,12 @@ FMI3_Export fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
 
 FMI3_Export fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                                                 const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues) {
-    ENTER("fmi3GetOutputDerivatives", M_ANY);
-    UNSUPPORTED("fmi3GetOutputDerivatives", "maxOutputDerivativeOrder=0");
+    ENTER("fmi3GetOutputDerivatives", M_INIT | M_STEP);
+    if (nValues < nvr) {
+        LOG_ERROR(inst, "fmi3GetOutputDerivatives: %u values for %u value references", (unsigned)nValues, (unsigned)nvr);
+        return fmi3Error;
+    }
+    RETURN(api_get_output_derivatives(inst, "fmi3GetOutputDerivatives", vr, nvr, orders, values));
 }
 
 FMI3_Export fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,

@@ -158,7 +158,51 @@ void core_store(Instance *inst, unsigned vr, double x) {
     if (v->type == T_REAL) *(double *)p = x;
     else if (v->type == T_INTEGER) *(int *)p = (int)x;
     else *(int *)p = x != 0.0;
+    if (inst->s.d.inputs_extrapolated && v->type == T_REAL && v->causality == C_INPUT)
+        core_set_input_slope(inst, vr, 0.0); /* a new value: no slope until one is set */
     inst->s.dirty = 1;
+}
+
+/* ---- input extrapolation (canInterpolateInputs) ----------------------------------- */
+
+int core_real_input_index(unsigned vr) {
+    int i = 0;
+    if (vr >= NUMBER_OF_VARIABLES || MODEL_VARS[vr].type != T_REAL || MODEL_VARS[vr].causality != C_INPUT) return -1;
+    for (unsigned k = 0; k < vr; k++) i += MODEL_VARS[k].type == T_REAL && MODEL_VARS[k].causality == C_INPUT;
+    return i;
+}
+
+void core_set_input_slope(Instance *inst, unsigned vr, double slope) {
+    ModelData *d = &inst->s.d;
+    const int i = core_real_input_index(vr);
+    if (i < 0) return;
+    d->input_slope[i] = slope;
+    d->inputs_extrapolated = 0;
+    for (int j = 0; j < NU; j++) d->inputs_extrapolated |= d->input_slope[j] != 0.0;
+}
+
+void core_inputs_at_time(ModelData *m) {
+    double dt;
+    if (!m->inputs_extrapolated) return;
+    dt = m->time - m->input_start_time;
+    for (int k = 0, i = 0; k < NUMBER_OF_VARIABLES; k++) {
+        const VarInfo *v = &MODEL_VARS[k];
+        if (v->type != T_REAL || v->causality != C_INPUT) continue;
+        /* kept inside the input's declared range, which a line may leave */
+        REAL_AT(m, v->offset) = fmin(v->max, fmax(v->min, m->input_start[i] + m->input_slope[i] * dt));
+        i++;
+    }
+}
+
+/* The inputs' values at the step's start become the lines' origins. */
+static void start_input_lines(ModelData *d, double t) {
+    if (!d->inputs_extrapolated) return;
+    for (int k = 0, i = 0; k < NUMBER_OF_VARIABLES; k++) {
+        const VarInfo *v = &MODEL_VARS[k];
+        if (v->type != T_REAL || v->causality != C_INPUT) continue;
+        d->input_start[i++] = REAL_AT(d, v->offset);
+    }
+    d->input_start_time = t;
 }
 
 double core_load(Instance *inst, unsigned vr) {
@@ -312,6 +356,7 @@ static void accept_indicators(ModelData *d, const double z[]) {
 static void integrate_to(ModelData *d, double t) {
     if (t > d->time) solver_dopri5_step(d, t - d->time, true);
     d->time = t;
+    core_inputs_at_time(d);
     model_calculate(d);
 }
 
@@ -392,6 +437,7 @@ Status core_do_step(Instance *inst, double t, double h) {
         return ST_ERROR;
     }
     core_update(inst);
+    start_input_lines(d, t);
     memcpy(&inst->backup, d, sizeof *d);
     if (d->time != t) { /* within the tolerance above: continue from exactly t */
         d->time = t;

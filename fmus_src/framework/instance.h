@@ -71,6 +71,11 @@ void core_store(Instance *inst, unsigned vr, double value);
 double core_load(Instance *inst, unsigned vr);
 void core_update(Instance *inst);
 
+/* Input extrapolation: index of a Real input among the Real inputs (-1: vr is none);
+ * its slope over the next steps (cleared when the input is set). */
+int core_real_input_index(unsigned vr);
+void core_set_input_slope(Instance *inst, unsigned vr, double slope);
+
 Status core_enter_initialization(Instance *inst, double start_time);
 Status core_exit_initialization(Instance *inst);
 Status core_do_step(Instance *inst, double t, double h);

@@ -100,6 +100,15 @@ enum {
     NX
 };
 
+/* Number of Real inputs: each can follow a line inside a Co-Simulation step
+ * (canInterpolateInputs, fmi2SetRealInputDerivatives). */
+enum {
+    NU = 0
+#define X(type, name, causality, ...) + ((type) == T_REAL && (causality) == C_INPUT)
+    ALL_VARIABLES(X)
+#undef X
+};
+
 /* The flat data of one instance: every variable by name, the model's internals,
  * and the framework's event bookkeeping. No pointers. */
 typedef struct {
@@ -108,6 +117,13 @@ typedef struct {
     ALL_VARIABLES(X)
 #undef X
     ModelInternal in;
+    /* Input extrapolation inside a doStep (fmi2SetRealInputDerivatives, first order): Real
+     * input i (in table order) is input_start[i] + input_slope[i] * (time - input_start_time),
+     * from its value at the step's start; a slope holds until the input is set again. */
+    double input_slope[NU > 0 ? NU : 1];
+    double input_start[NU > 0 ? NU : 1];
+    double input_start_time;
+    int inputs_extrapolated; /* some slope is nonzero */
     double next_event_time;        /* time event requested by the model, INFINITY if none */
     double z_prev[NZ > 0 ? NZ : 1]; /* event indicators after the last accepted step */
     int z_event_zero[NZ > 0 ? NZ : 1]; /* indicator left exactly at zero by an event */
@@ -171,5 +187,9 @@ const char *model_validate(const ModelData *m, ValueReference vr, double value, 
  * present states and inputs (model_calculate ran since the last change), so the first
  * stage is taken from them instead of being evaluated again (first same as last). */
 void solver_dopri5_step(ModelData *m, double h, bool derivatives_current);
+
+/* The Real inputs at m->time on their lines from the doStep's start (nothing when no
+ * slope is set); called before every model_calculate inside a step (instance.c). */
+void core_inputs_at_time(ModelData *m);
 
 #endif

@@ -16,6 +16,7 @@ static const double B1 = 35.0 / 384, B3 = 500.0 / 1113, B4 = 125.0 / 192,
                     B5 = -2187.0 / 6784, B6 = 11.0 / 84;
 
 static void load_derivatives(ModelData *m, double k[]) {
+    core_inputs_at_time(m); /* extrapolated inputs at this stage's time */
     model_calculate(m);
     for (int i = 0; i < NX; i++) k[i] = REAL_AT(m, DERIVATIVE_OFFSET[i]);
 }

@@ -105,6 +105,14 @@ class Fmi2Instance:
     def restore_serialized_state(self, data: bytes, t: float) -> None:
         self.states.restore_serialized(data, t)
 
+    def make_set_input_derivatives(self, tracker, interpolated_slots: set[int] = frozenset()
+                                   ) -> Callable[[float], None] | None:
+        """Input extrapolation: none here (Co-Simulation FMUs only, see fmi2_cs)."""
+        return None
+
+    def make_get_output_derivatives(self, slopes: np.ndarray) -> Callable[[float], None] | None:
+        return None
+
     def adapter_state(self) -> dict:
         """What the adapter itself holds between steps beyond the FMU state (JSON data)."""
         return {}
@@ -117,6 +125,9 @@ class Fmi2Instance:
         """Pre-build the value-reference and value arrays of this instance."""
         self.buffers = buffers
         self.out_blocks, self.in_blocks, self.extra_blocks = {}, {}, {}
+        real = layout.kinds.get("real")
+        self.real_output_start = real.output_start if real is not None else 0
+        self.real_output_names = list(real.output_names) if real is not None else []
         for kind, kl in layout.kinds.items():
             ctype = CTYPES[kind]
             self.out_blocks[kind] = Block(kl.output_vrs, buffer_view(buffers[kind], kl.output_start, len(kl.output_vrs), ctype))

@@ -101,6 +101,14 @@ class Fmi3CoSimulation:
     def restore_serialized_state(self, data: bytes, t: float) -> None:
         self.states.restore_serialized(data, t)
 
+    def make_set_input_derivatives(self, tracker, interpolated_slots: set[int] = frozenset()
+                                   ) -> Callable[[float], None] | None:
+        """FMI 3.0 Co-Simulation has no input derivatives: inputs are held over the step."""
+        return None
+
+    def make_get_output_derivatives(self, slopes: np.ndarray) -> Callable[[float], None] | None:
+        return None
+
     def adapter_state(self) -> dict:
         return {}
 

@@ -1,0 +1,175 @@
+"""Coupling with the real FMUs: whole-system snapshots and forks
+(orchestrator.snapshot) and iterative coupling with rollback (orchestrator.iterative).
+
+Horizons are short to keep the suite quick: paper scenario 1 to 30 s with the
+snapshot at 10 s (the field is established and the vehicle accelerating, every
+FMU's state is moving), instead of the issue's 100 s and 270 s; nothing in the
+mechanism depends on the times.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from orchestrator import api
+from orchestrator.cli import EXIT_BAD_INPUT, main
+from orchestrator.errors import ScenarioError
+from orchestrator.scenario import read_json, resolve_scenario_path
+
+STOP_S, SNAPSHOT_S = 30.0, 10.0
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    """paper1 to 30 s, saving a snapshot at 10 s on the way."""
+    snapshot = tmp_path_factory.mktemp("snapshot") / "paper1_at_10s.snapshot"
+    result = api.run("paper1", stop_time_s=STOP_S, plots=False, snapshot_at_s=SNAPSHOT_S, snapshot_file=snapshot)
+    assert result.complete, result.error
+    return result, snapshot
+
+
+def test_a_restored_run_continues_bit_for_bit(uninterrupted):
+    whole, snapshot = uninterrupted
+    restored = api.run("paper1", stop_time_s=STOP_S, plots=False, from_snapshot=snapshot)
+    assert restored.complete, restored.error
+    # the steps after the snapshot only
+    assert restored.summary["macro_steps"] == whole.summary["macro_steps"]
+    np.testing.assert_array_equal(restored.data.index.values, whole.data.index.values)
+    assert list(restored.data.columns) == list(whole.data.columns)
+    for column in whole.data.columns:
+        np.testing.assert_array_equal(restored.data[column].values, whole.data[column].values, err_msg=column)
+
+
+def test_a_fork_with_a_changed_gain_differs_only_after_the_snapshot(uninterrupted):
+    """controller.kp_a is tunable: set right after the states are restored."""
+    whole, snapshot = uninterrupted
+    fork = api.run("paper1", stop_time_s=STOP_S, plots=False, overrides=["controller.kp_a=0.5"],
+                   from_snapshot=snapshot)
+    assert fork.complete, fork.error
+    t = whole.data.index.values
+    before = t <= SNAPSHOT_S
+    np.testing.assert_array_equal(fork.data.values[before], whole.data.values[before])
+    # the torque demand T = k_t*(ff_gain*a_ref + kp_a*(a_ref - a_meas)) + I changes at
+    # once with kp_a (a_ref != a_meas while accelerating), so the first row after differs
+    first_after = np.flatnonzero(~before)[0]
+    assert fork.data["controller.torque_ref"].values[first_after] != whole.data["controller.torque_ref"].values[first_after]
+
+
+def test_a_fork_may_not_change_a_fixed_parameter(uninterrupted):
+    _, snapshot = uninterrupted
+    with pytest.raises(ScenarioError, match=r"components\.motor_1\.Rq: Rq = 0\.1128 .* a fixed parameter"):
+        api.run("paper1", stop_time_s=STOP_S, plots=False, overrides=["motor_1.Rq=0.1128"], from_snapshot=snapshot)
+
+
+def test_run_from_a_snapshot_on_the_command_line(uninterrupted, tmp_path, capsys):
+    _, snapshot = uninterrupted
+    assert main(["run", "paper1", "--stop", "12", "--from", str(snapshot), "--out", str(tmp_path / "fork"),
+                 "--no-plots", "-q"]) == 0
+    assert main(["run", "paper1", "--from", str(tmp_path / "missing.snapshot"), "-q", "--no-plots",
+                 "--out", str(tmp_path / "x")]) == EXIT_BAD_INPUT
+    assert "missing.snapshot: --from: no such snapshot file" in capsys.readouterr().err
+
+
+def test_the_iterative_methods_reach_the_same_coupled_solution():
+    """Iterated to convergence, a step's coupling values no longer depend on the pass
+    order: jacobi-iterative and gauss-seidel-iterative agree to the iteration
+    tolerance (scaled by the fixed-point contraction), while plain Jacobi and
+    Gauss-Seidel differ by the one-step lag of the order."""
+    tolerance, stop = 1e-9, 3.0
+    runs = {m: api.run({**_paper1_with_iteration(tolerance), "stop_time_s": stop}, algorithm=m, plots=False)
+            for m in ("jacobi", "gauss-seidel", "jacobi-iterative", "gauss-seidel-iterative")}
+    for method in ("jacobi-iterative", "gauss-seidel-iterative"):
+        stats = runs[method].summary["coupling"]["iteration"]
+        assert stats["steps_not_converged"] == 0 and stats["passes_per_step"] >= 2
+    columns = ["supply.v_dc", "motor_1.i_a", "vehicle.omega_m"]
+
+    def largest_difference(a, b):
+        return max(float(np.max(np.abs(runs[a].data[c] - runs[b].data[c]) / np.maximum(1.0, np.abs(runs[b].data[c]))))
+                   for c in columns)
+    plain = largest_difference("jacobi", "gauss-seidel")
+    iterated = largest_difference("jacobi-iterative", "gauss-seidel-iterative")
+    assert iterated < 100 * tolerance < plain
+
+
+def _paper1_with_iteration(tolerance: float) -> dict:
+    """The paper1 document with an iteration tolerance (its FMUs are built-in names)."""
+    doc = read_json(resolve_scenario_path("paper1"))
+    doc["algorithm"] = {**doc.get("algorithm", {}), "iteration": {"tolerance": tolerance, "max_iterations": 50}}
+    return doc
+
+
+# ---------------------------------------------------------------------------------
+# input extrapolation (orchestrator.extrapolation, fmi2SetRealInputDerivatives)
+
+
+def _on_grid(data):
+    """The table with its times rounded to 1e-9 s, so runs at different steps share rows
+    (t = k*h is not exact in binary)."""
+    return data.set_axis(np.round(data.index.values, 9), axis=0)
+
+
+def _ramp_supply(step_s: float, extrapolation: str) -> dict:
+    """PowerSupply alone, its load current a ramp i_load_1 = 200 A/s * t (a signal)."""
+    return {"name": "ramp", "start_time_s": 0.0, "stop_time_s": 1.0,
+            "components": {"supply": {"fmu": "PowerSupply"}},
+            "signals": {"load": {"type": "time_table", "interpolation": "linear", "time_s": [0, 1],
+                                 "values": [0, 200], "to": ["supply.i_load_1"]}},
+            "algorithm": {"method": "jacobi", "step_s": step_s, "extrapolation": extrapolation}}
+
+
+def test_an_extrapolated_input_follows_the_ramp_inside_the_step():
+    """With its slope, the ramp reaches the FMU as the same function of time at any
+    communication step: the run at 1e-2 s (10 solver sub-steps per step) equals the
+    one at 1e-3 s (one sub-step each) on the common rows to rounding. Held constant
+    instead, the input is a staircase 2 A high at 1e-2 s."""
+    fine = _on_grid(api.run(_ramp_supply(1e-3, "linear"), plots=False).data)
+    coarse = _on_grid(api.run(_ramp_supply(1e-2, "linear"), plots=False).data)
+    held = _on_grid(api.run(_ramp_supply(1e-2, "none"), plots=False).data)
+    rows = coarse.index.intersection(fine.index)
+    assert len(rows) == len(coarse)
+    for column in ("supply.v_dc", "supply.i_line", "supply.e_line"):
+        scale = float(np.max(np.abs(fine[column])))
+        extrapolated = float(np.max(np.abs(coarse.loc[rows, column] - fine.loc[rows, column])))
+        staircase = float(np.max(np.abs(held.loc[rows, column] - fine.loc[rows, column])))
+        assert extrapolated <= 1e-9 * scale, column
+        assert staircase > 1e4 * max(extrapolated, 1e-12 * scale), column
+
+
+def test_extrapolation_is_not_combined_with_iteration():
+    doc = _ramp_supply(1e-2, "linear")
+    doc["algorithm"]["method"] = "gauss-seidel-iterative"
+    with pytest.raises(ScenarioError, match=r"\$\.algorithm\.extrapolation: .* not combined with input extrapolation"):
+        api.run(doc, plots=False)
+
+
+def _paper1_doc(stop_s: float, method: str, step_s: float, extrapolation: str) -> dict:
+    doc = read_json(resolve_scenario_path("paper1"))
+    doc["stop_time_s"] = stop_s
+    doc["algorithm"] = {**doc.get("algorithm", {}), "method": method, "step_s": step_s, "extrapolation": extrapolation}
+    return doc
+
+
+@pytest.mark.parametrize("method", ["jacobi", "gauss-seidel"])
+def test_extrapolation_makes_paper1_at_1ms_three_times_closer_to_10us(method):
+    """The first second of paper scenario 1 (pre-charge, contactor, current rise): the
+    largest deviation of v_dc, i_a and the vehicle speed from a 1e-5 s run (inputs held)
+    at a 1e-3 s step, with extrapolation at least 3 times smaller than without."""
+    stop, columns = 1.0, ["supply.v_dc", "motor_1.i_a", "vehicle.v"]
+    reference = _on_grid(api.run(_paper1_doc(stop, "gauss-seidel", 1e-5, "none"), plots=False).data)
+    errors = {}
+    for extrapolation in ("none", "linear"):
+        data = _on_grid(api.run(_paper1_doc(stop, method, 1e-3, extrapolation), plots=False).data)
+        rows = data.index.intersection(reference.index)
+        assert len(rows) == len(data)
+        errors[extrapolation] = {c: float(np.max(np.abs(data.loc[rows, c] - reference.loc[rows, c]))) for c in columns}
+    for column in columns:
+        assert errors["linear"][column] * 3 <= errors["none"][column], (column, errors)
+
+
+def test_a_restored_run_with_extrapolation_continues_bit_for_bit(tmp_path):
+    """The slopes' history (the last communicated values) is part of the snapshot."""
+    doc, snapshot = _paper1_doc(4.0, "gauss-seidel", 1e-3, "linear"), tmp_path / "at2.snapshot"
+    whole = api.run(doc, plots=False, snapshot_at_s=2.0, snapshot_file=snapshot)
+    restored = api.run(doc, plots=False, from_snapshot=snapshot)
+    assert whole.complete and restored.complete
+    np.testing.assert_array_equal(restored.data.values, whole.data.values)
