@@ -43,6 +43,7 @@ from .errors import ScenarioError
 from .exchange import BUFFER_DTYPES, ExchangeLayout, build_layout
 from .extrapolation import SlopeTracker
 from .iterative import ITERATIVE_METHODS, IterativeCoupling
+from .stepcontrol import STEP_COLUMN, StepControl
 from .modeldesc import EXCHANGEABLE_KINDS
 from .progress import progress_meter
 from .results import RunData
@@ -282,7 +283,7 @@ class Master:
             if slots.size:
                 recorded.append((kind, self.buffers[kind], slots, np.zeros((n_rows, slots.size), dtype=BUFFER_DTYPES[kind])))
         plan = []
-        rollback = sc.method in ITERATIVE_METHODS
+        rollback = sc.method in ITERATIVE_METHODS or sc.step_control is not None
         slopes = self.slope_tracker() if sc.extrapolation == "linear" else None
         base_method = ITERATIVE_METHODS.get(sc.method, sc.method)
         stepped_before: set[int] = set()  # Gauss-Seidel: real slots already at t + h when a component steps
@@ -340,6 +341,7 @@ class Master:
             raise ScenarioError(sc.path, "$.algorithm.extrapolation",
                                 f"{sc.method} sets each input to its end-of-step value in the repeated passes; "
                                 f"it is not combined with input extrapolation (use \"extrapolation\": \"none\")")
+        controller = self.step_controller() if sc.step_control is not None else None
         if sc.method in ITERATIVE_METHODS:
             # rollback needs the Python engine (a native engine passed in is not used)
             if engine is not None:
@@ -349,22 +351,24 @@ class Master:
             engine = iteration
         step_engine = engine or PYTHON_ENGINES[sc.method]
         k_snapshot = snapshot_step(self.system, snapshot_at_s, "--snapshot-at") if snapshot_at_s is not None else None
+        if controller is not None and (k_snapshot is not None or restore is not None):
+            raise ScenarioError(sc.path, "$.algorithm.step_control", "snapshots are taken on the fixed step grid; "
+                                                                     "a step-controlled run cannot save or restore one")
         fmu_time = [0.0] if timing else None
         error = None
         stepping = None
+        step_rows = None
         try:
             self.initialize()
-            if iteration is not None:
+            if iteration is not None or controller is not None:
                 self.check_rollback_possible()
             stepping = self.prepare_stepping(fmu_time)
-            if restore is not None:
-                self.restore_snapshot(stepping, *restore)
-            else:
+            if controller is not None:
                 stepping.record(sc.start_time_s)
-            if k_snapshot is not None and k_snapshot >= stepping.k_done:
-                self._step_all(stepping, step_engine, progress, k_snapshot)
-                self.save_snapshot(stepping, snapshot_file)
-            self._step_all(stepping, step_engine, progress, stepping.n_steps)
+                step_rows = np.zeros(len(stepping.times))
+                controller.run(stepping, self.exchanged_output_slots(), step_rows)
+            else:
+                self._step_fixed(stepping, step_engine, progress, restore, k_snapshot, snapshot_file)
         except SimulationError as e:
             error = str(e)
             log.error("run stopped: %s", error)
@@ -374,7 +378,61 @@ class Master:
         if iteration is not None:
             iteration.log_outcome()
             data.coupling = {"iteration": iteration.stats.as_summary()}
+        if controller is not None:
+            if step_rows is not None:
+                data.columns[STEP_COLUMN] = step_rows[: stepping.row]
+                data.units[STEP_COLUMN] = "s"
+                data.descriptions[STEP_COLUMN] = "communication step that produced this row (step control)"
+            controller.log_outcome()
+            data.coupling = {"step_control": controller.stats.as_summary()}
         return data
+
+    def _step_fixed(self, stepping: Stepping, engine: Engine, progress: bool, restore: tuple | None,
+                    k_snapshot: int | None, snapshot_file) -> None:
+        """The fixed-step run: from the start (or a restored snapshot) to the stop,
+        saving a snapshot on the way when asked."""
+        if restore is not None:
+            self.restore_snapshot(stepping, *restore)
+        else:
+            stepping.record(self.sc.start_time_s)
+        if k_snapshot is not None and k_snapshot >= stepping.k_done:
+            self._step_all(stepping, engine, progress, k_snapshot)
+            self.save_snapshot(stepping, snapshot_file)
+        self._step_all(stepping, engine, progress, stepping.n_steps)
+
+    def step_controller(self) -> StepControl:
+        """The step control the scenario asks for; ScenarioError for what it cannot run with."""
+        sc, control = self.sc, self.sc.step_control
+        where = "$.algorithm.step_control"
+        if sc.method in ITERATIVE_METHODS or sc.extrapolation != "none":
+            raise ScenarioError(sc.path, where, "step control runs plain \"jacobi\" or \"gauss-seidel\" steps "
+                                                "without extrapolation")
+        multi_rate = [n for n, c in self.system.components.items() if c.spec.step_multiple != 1]
+        if multi_rate:
+            raise ScenarioError(sc.path, where, f"step control steps all components together; "
+                                                f"{', '.join(multi_rate)} have a step_multiple")
+        if control["method"] == "energy" and not control.get("bonds"):
+            raise ScenarioError(sc.path, f"{where}.bonds", "the energy method needs the power bonds it controls")
+        layout = build_layout(self.system)
+        names = layout.slot_names["real"]
+        bonds = []
+        for i, pair in enumerate(control.get("bonds", [])):
+            for ref in pair:
+                if ref not in names or names.index(ref) >= len(names):
+                    raise ScenarioError(sc.path, f"{where}.bonds[{i}]",
+                                        f"{ref} is not an exchanged Real output of this system")
+            bonds.append((f"{pair[0]} x {pair[1]}", names.index(pair[0]), names.index(pair[1])))
+        minimum, maximum = control.get("min_step_s", 1e-5), control.get("max_step_s", 0.05)
+        if minimum > maximum:
+            raise ScenarioError(sc.path, where, f"min_step_s {minimum:g} s is larger than max_step_s {maximum:g} s")
+        return StepControl(control["method"], float(control["tolerance"]), minimum, maximum, bonds,
+                           sc.method == "gauss-seidel", lambda t: check_finite(self.layout, self.buffers, t))
+
+    def exchanged_output_slots(self) -> np.ndarray:
+        """The real-buffer slots of the components' exchanged outputs (no signals)."""
+        slots = [kl.output_start + j for c in self.layout.components.values()
+                 for kind, kl in c.kinds.items() if kind == "real" for j in range(len(kl.output_vrs))]
+        return np.array(slots, dtype=np.intp)
 
     def check_rollback_possible(self) -> None:
         """ScenarioError when a component cannot get and set its FMU state."""

@@ -100,6 +100,7 @@ class Scenario:
     iteration_tolerance: float = 1e-6   # jacobi-iterative, gauss-seidel-iterative
     max_iterations: int = 10
     extrapolation: str = "none"         # "linear": inputs follow their slopes inside a step
+    step_control: dict | None = None    # {"method", "tolerance", "min_step_s", "max_step_s", "bonds"}
     record: str | list[VarRef] = "outputs"
     decimation: int = 1
     plots: list[int] | None = None
@@ -306,7 +307,7 @@ def parse_scenario(doc: dict, path: Path) -> Scenario:
         order=alg.get("order"), init_iterations=alg.get("init_iterations", 20),
         iteration_tolerance=float(alg.get("iteration", {}).get("tolerance", 1e-6)),
         max_iterations=alg.get("iteration", {}).get("max_iterations", 10),
-        extrapolation=alg.get("extrapolation", "none"),
+        extrapolation=alg.get("extrapolation", "none"), step_control=alg.get("step_control"),
         record=record, decimation=rec.get("decimation", 1), plots=doc.get("plots"), raw=doc,
     )
 

@@ -26,7 +26,7 @@ LAYERS = [
     ["system", "traction.", "listing"],              # build + check; railway KPIs and figures; listings
     ["exchange"],                                    # buffer layout of a built system
     ["signals", "ssp.", "snapshot"],                 # signal tables; SSP reader and writer; system snapshots
-    ["adapters.", "iterative", "extrapolation"],     # FMI adapters behind one protocol; iterative coupling; input slopes
+    ["adapters.", "iterative", "extrapolation", "stepcontrol"],  # FMI adapters; iterative coupling; input slopes; step control
     ["master"],                                      # initialize and step
     ["report."],                                     # the HTML report of a run's folder
     ["api"],                                         # ties everything together

@@ -1,5 +1,7 @@
 """Coupling with the real FMUs: whole-system snapshots and forks
-(orchestrator.snapshot) and iterative coupling with rollback (orchestrator.iterative).
+(orchestrator.snapshot), iterative coupling with rollback (orchestrator.iterative),
+input extrapolation (orchestrator.extrapolation) and communication step control
+(orchestrator.stepcontrol).
 
 Horizons are short to keep the suite quick: paper scenario 1 to 30 s with the
 snapshot at 10 s (the field is established and the vehicle accelerating, every
@@ -173,3 +175,59 @@ def test_a_restored_run_with_extrapolation_continues_bit_for_bit(tmp_path):
     restored = api.run(doc, plots=False, from_snapshot=snapshot)
     assert whole.complete and restored.complete
     np.testing.assert_array_equal(restored.data.values, whole.data.values)
+
+
+# ---------------------------------------------------------------------------------
+# communication step control (orchestrator.stepcontrol)
+
+BONDS = [["supply.v_dc", "motor_1.i_dc"], ["supply.v_dc", "motor_2.i_dc"],
+         ["motor_1.torque", "vehicle.omega_m"], ["motor_2.torque", "vehicle.omega_m"]]
+
+
+def _controlled(stop_s: float, control: dict) -> dict:
+    doc = _paper1_doc(stop_s, "gauss-seidel", 1e-3, "none")
+    doc["algorithm"]["step_control"] = {"max_step_s": 0.02, **control}
+    return doc
+
+
+@pytest.fixture(scope="module")
+def fixed_1e4_10s():
+    return _on_grid(api.run(_paper1_doc(10.0, "gauss-seidel", 1e-4, "none"), plots=False).data)
+
+
+@pytest.mark.parametrize("control, limits", [
+    # stated agreement with the fixed 1e-4 s run over the first 10 s: v_dc [V], i_a [A], v [m/s]
+    ({"method": "energy", "tolerance": 0.01, "bonds": BONDS}, (0.05, 2.0, 1e-3)),
+    ({"method": "error", "tolerance": 1e-2}, (0.1, 1.0, 1e-3)),
+])
+def test_step_control_agrees_with_the_fixed_1e4_run_at_a_fraction_of_its_steps(fixed_1e4_10s, control, limits):
+    result = api.run(_controlled(10.0, control), plots=False)
+    assert result.complete, result.error
+    stats = result.summary["coupling"]["step_control"]
+    assert stats["largest_accepted_measure"] <= 1.0
+    # the energy residual of every bond met the tolerance at every step; step doubling
+    # cannot resolve a jump of an output (a mode switch) and takes it at the smallest step
+    assert stats["steps_forced_at_min_step"] <= (0 if control["method"] == "energy" else 5)
+    if control["method"] == "energy":
+        assert set(stats["energy_residual_J"]) == {f"{e} x {f}" for e, f in BONDS}
+    data = _on_grid(result.data)
+    assert list(data.index) == list(fixed_1e4_10s.index[::10])  # the fixed recording grid, 0.02 s
+    for column, limit in zip(["supply.v_dc", "motor_1.i_a", "vehicle.v"], limits):
+        deviation = float(np.max(np.abs(data[column] - fixed_1e4_10s.loc[data.index, column])))
+        assert deviation <= limit, (column, deviation)
+    # a tenth of the fixed run's 100 000 steps per component, all attempts counted
+    assert stats["fmu_steps_per_component"] <= 10_000
+
+
+def test_error_control_shrinks_the_step_at_the_field_reversal_and_grows_it_in_cruise():
+    """paper1 to 130 s: cruise at 8.3 m/s from 50 to 65 s, the field reversal for the
+    first electric braking after 120 s (motor_1.reversal_phase leaves 0)."""
+    result = api.run(_controlled(130.0, {"method": "error", "tolerance": 1e-2}), plots=False)
+    assert result.complete, result.error
+    data = result.data
+    step, phase = data["master.step_s"], data["motor_1.reversal_phase"]
+    reversal = phase.index[(phase.values != 0) & (phase.index.values > 1.0)][0]
+    near_reversal = step[(step.index > reversal - 0.2) & (step.index < reversal + 0.2)]
+    cruise = step[(step.index >= 50) & (step.index < 65)]
+    assert near_reversal.min() <= cruise.median() / 10
+    assert cruise.median() >= 10 * 1e-3  # grown to ten times the initial 1e-3 s step
