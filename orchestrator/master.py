@@ -22,6 +22,13 @@ runs base steps ``k_begin`` to ``k_end - 1`` of a prepared :class:`Stepping`. Th
 Python loops below are the default; another engine can run any chunk of steps on the
 same buffers and layout.
 
+Coupling accuracy (issue 12), each in its own module over the same Stepping:
+:mod:`orchestrator.iterative` (``jacobi-iterative``, ``gauss-seidel-iterative``: each
+step repeated from saved FMU states until it settles), :mod:`orchestrator.extrapolation`
+(input slopes set with the inputs), :mod:`orchestrator.stepcontrol` (the master
+chooses the communication step), :mod:`orchestrator.snapshot` (save and restore the
+whole system). These run on the Python engine.
+
 Only the simulation's own errors (:class:`~orchestrator.errors.SimulationError`,
 including :class:`~orchestrator.errors.FMULoadError`) end a run with an incomplete
 result; anything else is a bug and propagates (the instances are freed first).
