@@ -231,3 +231,36 @@ def test_error_control_shrinks_the_step_at_the_field_reversal_and_grows_it_in_cr
     cruise = step[(step.index >= 50) & (step.index < 65)]
     assert near_reversal.min() <= cruise.median() / 10
     assert cruise.median() >= 10 * 1e-3  # grown to ten times the initial 1e-3 s step
+
+
+# ---------------------------------------------------------------------------------
+# a study forked from one warmed-up state
+
+
+def test_a_study_forks_its_runs_from_one_snapshot(tmp_path):
+    """paper1 warmed up to 2 s once; three runs to 3 s with kp_a varied fork from it.
+    The run with the snapshot's own kp_a (0.1, the scenario's) is the uninterrupted
+    run's result; every run's final speed equals a direct fork's."""
+    from orchestrator import study
+
+    snapshot = tmp_path / "warm.snapshot"
+    whole = api.run("paper1", stop_time_s=3.0, plots=False, snapshot_at_s=2.0, snapshot_file=snapshot)
+    spec = {"scenario": "paper1", "stop_time_s": 3.0, "from_snapshot": str(snapshot),
+            "vary": {"grid": {"controller.kp_a": [0.1, 0.3, 0.5]}}, "kpis": ["final(vehicle.v)"]}
+    table = study(spec, out_dir=tmp_path / "study", workers=0, progress=False, plots=False)
+    assert list(table["status"]) == ["ok"] * 3
+    by_gain = dict(zip(table["controller.kp_a"], table["final(vehicle.v)"]))
+    assert by_gain[0.1] == float(whole.data["vehicle.v"].iloc[-1])
+    fork = api.run("paper1", stop_time_s=3.0, plots=False, overrides=["controller.kp_a=0.5"], from_snapshot=snapshot)
+    assert by_gain[0.5] == float(fork.data["vehicle.v"].iloc[-1]) != by_gain[0.1]
+
+
+def test_a_study_that_varies_a_fixed_parameter_from_a_snapshot_is_refused(tmp_path):
+    from orchestrator.studies import load_study
+
+    snapshot = tmp_path / "warm.snapshot"
+    api.run("paper1", stop_time_s=1.0, plots=False, snapshot_at_s=1.0, snapshot_file=snapshot)
+    spec = {"scenario": "paper1", "stop_time_s": 2.0, "from_snapshot": str(snapshot),
+            "vary": {"grid": {"motor_1.Rq": [0.2, 0.3]}}, "kpis": ["final(vehicle.v)"]}
+    with pytest.raises(ScenarioError, match=r"\$\.from_snapshot \(components\.motor_1\.Rq\).*fixed parameter"):
+        load_study(spec)

@@ -45,6 +45,7 @@ class RunTask:
     keep_time_series: bool
     decimation: int
     run_dir: str
+    from_snapshot: str | None = None
 
 
 def _set_rail_conditions(doc: dict, value: str | list[str]) -> None:
@@ -83,7 +84,11 @@ def resolve_run(study: Study, point: dict[str, Any]) -> dict:
             doc["signals"][quantity.target]["value"] = value
         else:
             _set_rail_conditions(doc, value)
-    return {"scenario": doc, "overrides": overrides}
+    resolved = {"scenario": doc, "overrides": overrides}
+    if study.from_snapshot is not None:  # the key follows the snapshot's content
+        digest = hashlib.sha256(study.from_snapshot.read_bytes()).hexdigest()
+        resolved["from_snapshot"] = {"path": str(study.from_snapshot), "sha256": digest}
+    return resolved
 
 
 def run_key(resolved: dict) -> str:
@@ -107,7 +112,8 @@ def build_tasks(study: Study, points: list[dict[str, Any]], out_dir: Path) -> li
         tasks.append(RunTask(index=index, key=key, columns=table_cells(point), scenario=resolved["scenario"],
                              overrides=resolved["overrides"], kpis=tuple(study.kpis),
                              keep_time_series=study.keep_time_series, decimation=study.decimation,
-                             run_dir=str((out_dir / "runs" / key[:16]).resolve())))
+                             run_dir=str((out_dir / "runs" / key[:16]).resolve()),
+                             from_snapshot=str(study.from_snapshot) if study.from_snapshot is not None else None))
     return tasks
 
 
@@ -158,14 +164,15 @@ def execute_run(task: RunTask) -> dict[str, Any]:
     started = time.perf_counter()
     run_dir = Path(task.run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
-    _write_json(run_dir / "scenario.json", {"scenario": task.scenario, "overrides": task.overrides})
+    _write_json(run_dir / "scenario.json", {"scenario": task.scenario, "overrides": task.overrides,
+                                            **({"from_snapshot": task.from_snapshot} if task.from_snapshot else {})})
     row = failed_row(task, "")
     result = None
     try:
         with _quiet_orchestrator_log():
             run_started = time.perf_counter()
             try:
-                result = run(task.scenario, overrides=task.overrides, plots=False)
+                result = run(task.scenario, overrides=task.overrides, plots=False, from_snapshot=task.from_snapshot)
             finally:
                 row["run_time_s"] = time.perf_counter() - run_started
         if result.complete:

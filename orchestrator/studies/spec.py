@@ -73,6 +73,7 @@ class Study:
     kpis: list[Kpi] = field(default_factory=list)
     keep_time_series: bool = False
     decimation: int = 1
+    from_snapshot: Path | None = None  # every run forks from this snapshot file
     raw: dict = field(default_factory=dict, repr=False)
 
 
@@ -114,6 +115,18 @@ def parse_kpi(text: str) -> Kpi:
     if stat:
         return Kpi(text, statistic=stat.group(1), variable=f"{stat.group(2)}.{stat.group(3)}")
     return Kpi(text, summary_path=tuple(text.split(".")))
+
+
+def _resolve_snapshot(snapshot: str | None, study_path: Path) -> Path | None:
+    """The snapshot file the runs fork from (relative to the study file), checked to exist."""
+    if snapshot is None:
+        return None
+    path = Path(snapshot).expanduser()
+    if not path.is_absolute():
+        path = study_path.parent / path
+    if not path.is_file():
+        raise ScenarioError(study_path, "$.from_snapshot", f"no such snapshot file {snapshot!r} (looked at {path})")
+    return path.resolve()
 
 
 def _resolve_base(scenario: str, study_path: Path) -> Path:
@@ -277,6 +290,7 @@ def parse_study(doc: Any, path: Path) -> Study:
         kpis=[parse_kpi(k) for k in doc["kpis"]],
         keep_time_series=series is not False,
         decimation=series.get("decimation", 1) if isinstance(series, dict) else 1,
+        from_snapshot=_resolve_snapshot(doc.get("from_snapshot"), path),
         raw=doc,
     )
     _parse_quantities(study)
