@@ -422,22 +422,24 @@ class Master:
             raise ScenarioError(sc.path, f"{where}.bonds", "the energy method needs the power bonds it controls")
         layout = build_layout(self.system)
         names = layout.slot_names["real"]
+        outputs = {names[slot]: slot for slot in self.exchanged_output_slots(layout)}
         bonds = []
         for i, pair in enumerate(control.get("bonds", [])):
             for ref in pair:
-                if ref not in names or names.index(ref) >= len(names):
+                if ref not in outputs:
                     raise ScenarioError(sc.path, f"{where}.bonds[{i}]",
-                                        f"{ref} is not an exchanged Real output of this system")
-            bonds.append((f"{pair[0]} x {pair[1]}", names.index(pair[0]), names.index(pair[1])))
+                                        f"{ref} is not a Real output of a component of this system")
+            bonds.append((f"{pair[0]} x {pair[1]}", outputs[pair[0]], outputs[pair[1]]))
         minimum, maximum = control.get("min_step_s", 1e-5), control.get("max_step_s", 0.05)
         if minimum > maximum:
             raise ScenarioError(sc.path, where, f"min_step_s {minimum:g} s is larger than max_step_s {maximum:g} s")
         return StepControl(control["method"], float(control["tolerance"]), minimum, maximum, bonds,
                            sc.method == "gauss-seidel", lambda t: check_finite(self.layout, self.buffers, t))
 
-    def exchanged_output_slots(self) -> np.ndarray:
+    def exchanged_output_slots(self, layout: ExchangeLayout | None = None) -> np.ndarray:
         """The real-buffer slots of the components' exchanged outputs (no signals)."""
-        slots = [kl.output_start + j for c in self.layout.components.values()
+        layout = layout or self.layout
+        slots = [kl.output_start + j for c in layout.components.values()
                  for kind, kl in c.kinds.items() if kind == "real" for j in range(len(kl.output_vrs))]
         return np.array(slots, dtype=np.intp)
 

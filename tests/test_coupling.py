@@ -264,3 +264,9 @@ def test_a_study_that_varies_a_fixed_parameter_from_a_snapshot_is_refused(tmp_pa
             "vary": {"grid": {"motor_1.Rq": [0.2, 0.3]}}, "kpis": ["final(vehicle.v)"]}
     with pytest.raises(ScenarioError, match=r"\$\.from_snapshot \(components\.motor_1\.Rq\).*fixed parameter"):
         load_study(spec)
+
+
+def test_a_bond_that_is_not_an_output_is_refused():
+    doc = _controlled(1.0, {"method": "energy", "tolerance": 0.01, "bonds": [["supply.v_dc", "motor_1.v_dc"]]})
+    with pytest.raises(ScenarioError, match=r"step_control\.bonds\[0\]: motor_1\.v_dc is not a Real output"):
+        api.run(doc, plots=False)
