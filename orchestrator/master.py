@@ -27,6 +27,15 @@ compiled kernel, with the same arithmetic, so bit for bit the same results) and
 ``python`` (the loops below, the reference, and what steps a Model Exchange
 component); any other engine can run any chunk of steps on the same buffers.
 
+Coupling accuracy (issue 12), each in its own module over the same Stepping:
+:mod:`orchestrator.iterative` (``jacobi-iterative``, ``gauss-seidel-iterative``: each
+step repeated from saved FMU states until it settles), :mod:`orchestrator.extrapolation`
+(input slopes set with the inputs), :mod:`orchestrator.stepcontrol` (the master
+chooses the communication step), :mod:`orchestrator.snapshot` (save and restore the
+whole system). Snapshots work on either engine (an engine runs any chunk of steps from
+``stepping.k_done``); the iterative methods, extrapolation and step control run on the
+Python engine (with ``engine="native"``, one log line says why).
+
 Only the simulation's own errors (:class:`~orchestrator.errors.SimulationError`,
 including :class:`~orchestrator.errors.FMULoadError`) end a run with an incomplete
 result; anything else is a bug and propagates (the instances are freed first).
@@ -37,18 +46,23 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from . import native
 from .adapters import FmiCalls, FmuFactory, Instance, InstanceFactory
-from .errors import SimulationError
+from .errors import ScenarioError, SimulationError
 from .exchange import BUFFER_DTYPES, ExchangeLayout, build_layout, check_finite
+from .extrapolation import SlopeTracker
+from .iterative import ITERATIVE_METHODS, IterativeCoupling
 from .modeldesc import EXCHANGEABLE_KINDS
 from .progress import progress_meter
 from .results import RunData
 from .signals import SignalTable, SignalWriter, signal_table, signal_writers, write_signals
+from .snapshot import Snapshot, restore_snapshot, save_snapshot, snapshot_step
+from .stepcontrol import StepControl, step_control_for
 from .system import System
 
 log = logging.getLogger(__name__)
@@ -65,6 +79,17 @@ class StepEntry:
     get_outputs: Callable[[float], None]
     name: str = ""                      # the component
     calls: FmiCalls | None = None       # its FMI functions, for a compiled engine
+    save_state: Callable[[float], None] | None = None     # rollback (orchestrator.iterative, .stepcontrol)
+    restore_state: Callable[[float], None] | None = None
+
+
+def inputs_with_derivatives(set_inputs: Callable[[float], None],
+                            set_derivatives: Callable[[float], None]) -> Callable[[float], None]:
+    """set_inputs(t) that also sets the inputs' slopes over the coming step."""
+    def set_inputs_and_slopes(t: float) -> None:
+        set_inputs(t)
+        set_derivatives(t)
+    return set_inputs_and_slopes
 
 
 def step_schedule(plan: list[StepEntry]) -> list[list[StepEntry]]:
@@ -91,12 +116,13 @@ class Stepping:
     recorded: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]  # (kind, buffer, slots, rows)
     extra_getters: list[Callable[[float], None]]
     signal_tables: list[SignalTable] = field(default_factory=list)  # per layout.signals entry
-    method: str = "jacobi"               # the master algorithm ("jacobi" or "gauss-seidel")
+    method: str = "jacobi"               # the scenario's method ("jacobi", "gauss-seidel", or an iterative one)
     k_done: int = 0
     row: int = 0
     schedule: list[list[StepEntry]] = field(default_factory=list)
     due: list[list[tuple]] = field(default_factory=list)
     finish_step: Callable[[int, float], None] | None = None
+    after_step: Callable[[float], None] | None = None   # e.g. the extrapolation's slopes, at t_next
 
     def __post_init__(self):
         self.schedule = step_schedule(self.plan)
@@ -121,16 +147,19 @@ class Stepping:
         self.row += 1
 
     def _make_finish_step(self) -> Callable[[int, float], None]:
-        """finish_step(k_done, t_next), after base step k_done - 1: the signals at
-        t_next; every ``decimation`` steps and at the end, the recorded extras; the
+        """finish_step(k_done, t_next), after base step k_done - 1: the ``after_step``
+        hook (input extrapolation's slopes), the signals at t_next; every ``decimation`` steps and at the end, the recorded extras; the
         NaN stop (over the exchanged values, and on a recorded step over the extras
         just read, so no row holds a NaN); then the row."""
         layout, buffers, signals = self.layout, self.buffers, self.signals
         real = buffers["real"]
         real_exchanged = real[: len(layout.slot_names["real"])]
         decimation, n_steps, read_extras, store_row = self.decimation, self.n_steps, self.read_extras, self.store_row
+        after_step = self.after_step
 
         def finish_step(k_done: int, t_next: float) -> None:
+            if after_step is not None:
+                after_step(t_next)
             for function, slot, buffer, position_slot in signals:
                 buffer[slot] = function(t_next if position_slot is None else real[position_slot])
             recording = k_done % decimation == 0 or k_done == n_steps
@@ -180,6 +209,8 @@ PYTHON_ENGINES = {"jacobi": jacobi_steps, "gauss-seidel": gauss_seidel_steps}
 Engine = Callable[[Stepping, int, int], None]
 #: the engines Master.run steps with by name
 ENGINE_NAMES = ("native", "python")
+#: why a step-controlled run is stepped in Python (the controller steps the plan itself)
+STEP_CONTROL_REASON = "step control chooses each communication step and repeats the rejected ones"
 
 
 @dataclass
@@ -206,6 +237,7 @@ class Master:
         self._factory = factory
         self.factory: InstanceFactory | None = None
         self.instances: dict[str, Instance] = {}
+        self.slopes: SlopeTracker | None = None
 
     # -- initialize --------------------------------------------------------------
     def initialize(self) -> None:
@@ -214,7 +246,7 @@ class Master:
         order until the exchanged values settle), then leave initialization mode."""
         sc, system = self.sc, self.system
         t0 = sc.start_time_s
-        self.layout = build_layout(system)
+        self.layout = build_layout(system, every_output=sc.step_control is not None)
         self.buffers = self.layout.new_buffers()
         self.factory = self._factory or FmuFactory(self.logging_on, t0)
         for name, comp in system.components.items():
@@ -272,7 +304,9 @@ class Master:
 
     # -- run ---------------------------------------------------------------------
     def prepare_stepping(self, timing: list | None) -> Stepping:
-        """The stepping state after initialize: plan in stepping order, recording."""
+        """The stepping state after initialize: plan in stepping order, recording;
+        with the scenario's coupling options, FMU state keeping (iterative methods,
+        step control) and input slopes (extrapolation) in the plan's entries."""
         sc = self.sc
         n_steps, dec = sc.n_steps, sc.decimation
         n_rows = n_steps // dec + 1 + (1 if n_steps % dec else 0)
@@ -282,40 +316,92 @@ class Master:
             if slots.size:
                 recorded.append((kind, self.buffers[kind], slots, np.zeros((n_rows, slots.size), dtype=BUFFER_DTYPES[kind])))
         plan = []
-        for name in self.layout.stepping_order(sc.method):
+        rollback = sc.method in ITERATIVE_METHODS or sc.step_control is not None
+        slopes = self.slope_tracker() if sc.extrapolation == "linear" else None
+        base_method = ITERATIVE_METHODS.get(sc.method, sc.method)
+        stepped_before: set[int] = set()  # Gauss-Seidel: real slots already at t + h when a component steps
+        for name in self.layout.stepping_order(base_method):
             inst, multiple = self.instances[name], self.layout.components[name].step_multiple
-            plan.append(StepEntry(multiple, multiple * sc.step_s, inst.make_set_inputs(),
-                                  inst.make_do_step(timing), inst.make_get_outputs(), name, inst.fmi_calls()))
+            set_inputs = inst.make_set_inputs()
+            set_derivatives = inst.make_set_input_derivatives(slopes, stepped_before) if slopes is not None else None
+            if base_method == "gauss-seidel" and sc.method not in ITERATIVE_METHODS:
+                real = self.layout.components[name].kinds.get("real")
+                if real is not None:
+                    stepped_before = stepped_before | set(range(real.output_start, real.output_start + len(real.output_vrs)))
+            if set_derivatives is not None:
+                set_inputs = inputs_with_derivatives(set_inputs, set_derivatives)
+            entry = StepEntry(multiple, multiple * sc.step_s, set_inputs, inst.make_do_step(timing, rollback),
+                              inst.make_get_outputs(), name, inst.fmi_calls())
+            if rollback:
+                entry.save_state, entry.restore_state = inst.make_state_keeping()
+            plan.append(entry)
         extra_getters = [self.instances[n].make_get_outputs(extra=True)
                          for n, c in self.layout.components.items() if c.has_extra]
         return Stepping(self.layout, self.buffers, plan, self.signals, sc.start_time_s, sc.step_s, n_steps, dec,
                         np.zeros(n_rows), recorded, extra_getters,
-                        [signal_table(feed) for feed in self.system.signals], sc.method)
+                        [signal_table(feed) for feed in self.system.signals], sc.method,
+                        after_step=slopes.after_step if slopes is not None else None)
 
-    def run(self, progress: bool = False, timing: bool = False, engine: str | Engine = "native") -> RunData:
+    def slope_tracker(self) -> SlopeTracker:
+        """The slopes of the exchanged Real values for input extrapolation, with the
+        FMUs' own derivatives of their state outputs where they give them."""
+        real = self.buffers["real"]
+        time_signals = [(slot, function) for function, slot, buffer, position_slot in self.signals
+                        if buffer is real and position_slot is None]
+        self.slopes = SlopeTracker(real, len(self.layout.slot_names["real"]), self.sc.step_s, time_signals)
+        for inst in self.instances.values():
+            get_derivatives = inst.make_get_output_derivatives(self.slopes.slopes)
+            if get_derivatives is not None:
+                self.slopes.output_derivative_getters.append(get_derivatives)
+        self.slopes.start(self.sc.start_time_s)
+        return self.slopes
+
+    def run(self, progress: bool = False, timing: bool = False, engine: str | Engine = "native",
+            snapshot_at_s: float | None = None, snapshot_file: str | Path | None = None,
+            restore: tuple[Snapshot, list] | None = None) -> RunData:
         """Initialize and step to the stop time. A SimulationError (a failed FMI call,
         a NaN, an FMU that cannot be loaded) does not raise: the returned RunData is
         then marked incomplete and holds what was recorded until then.
 
         ``engine``: ``"native"`` (the compiled kernel; a system it cannot step, such as
-        one with a Model Exchange component, runs on Python, with one log line),
-        ``"python"`` (the reference loops), or an engine function."""
+        one with a Model Exchange component, or a coupling it does not do, such as an
+        iterative method, input extrapolation or step control, runs on Python, with
+        one log line), ``"python"`` (the reference loops), or an engine function.
+
+        ``snapshot_at_s`` with ``snapshot_file``: save the whole system there at that
+        time (:mod:`orchestrator.snapshot`) and go on. ``restore``: a snapshot and
+        the tunable parameters the fork changes (from
+        :func:`~orchestrator.snapshot.check_snapshot_fits`): continue from there."""
         if not callable(engine) and engine not in ENGINE_NAMES:
             raise ValueError(f"engine must be 'native' or 'python' (or an engine function), not {engine!r}")
         sc = self.sc
         wall0 = time.perf_counter()
+        iteration = self._iterative_coupling()
+        controller = step_control_for(self.system) if sc.step_control is not None else None
+        k_snapshot = snapshot_step(self.system, snapshot_at_s, "--snapshot-at") if snapshot_at_s is not None else None
+        if controller is not None and (k_snapshot is not None or restore is not None):
+            raise ScenarioError(sc.path, "$.algorithm.step_control", "snapshots are taken on the fixed step grid; "
+                                                                     "a step-controlled run cannot save or restore one")
         fmu_time = [0.0] if timing else None
         error = None
         stepping = None
         loop = LoopRecord()
         try:
             self.initialize()
+            if iteration is not None or controller is not None:
+                self.check_rollback_possible()
             stepping = self.prepare_stepping(fmu_time)
-            stepping.record(sc.start_time_s)
-            step_engine, loop.engine = self._choose_engine(stepping, engine, timing)
+            if restore is not None:
+                restore_snapshot(*restore, stepping, self.instances, self.slopes)
+            else:
+                stepping.record(sc.start_time_s)
+            step_engine, loop.engine = self._choose_engine(stepping, engine, timing, iteration, controller)
             loop_wall0, loop_cpu0 = time.perf_counter(), time.process_time()
             try:
-                self._step_all(stepping, step_engine, progress)
+                if controller is not None:
+                    controller.run(stepping)
+                else:
+                    self._step_fixed(stepping, step_engine, progress, k_snapshot, snapshot_file)
             finally:
                 if timing and isinstance(step_engine, native.NativeEngine):
                     fmu_time[0] = step_engine.fmu_step_time_s
@@ -326,33 +412,84 @@ class Master:
             log.error("run stopped: %s", error)
         finally:
             self.cleanup()
-        return self._run_data(stepping, error, time.perf_counter() - wall0, fmu_time, loop)
+        data = self._run_data(stepping, error, time.perf_counter() - wall0, fmu_time, loop)
+        if iteration is not None:
+            iteration.log_outcome()
+            data.coupling = {"iteration": iteration.stats.as_summary()}
+        if controller is not None:
+            controller.log_outcome()
+            controller.add_step_column(data)
+            data.coupling = {"step_control": controller.stats.as_summary()}
+        return data
 
-    def _choose_engine(self, stepping: Stepping, engine: str | Engine, timing: bool) -> tuple[Engine, str]:
-        """The engine function for this run and its name (once per run)."""
+    def _iterative_coupling(self) -> IterativeCoupling | None:
+        """The engine of an iterative method (None for the plain ones); ScenarioError
+        for an iterative method with input extrapolation."""
+        sc = self.sc
+        if sc.method not in ITERATIVE_METHODS:
+            return None
+        if sc.extrapolation != "none":
+            raise ScenarioError(sc.path, "$.algorithm.extrapolation",
+                                f"{sc.method} sets each input to its end-of-step value in the repeated passes; "
+                                f"it is not combined with input extrapolation (use \"extrapolation\": \"none\")")
+        return IterativeCoupling(ITERATIVE_METHODS[sc.method] == "gauss-seidel", sc.iteration_tolerance,
+                                 sc.max_iterations)
+
+    def _choose_engine(self, stepping: Stepping, engine: str | Engine, timing: bool,
+                       iteration: IterativeCoupling | None, controller: StepControl | None) -> tuple[Engine, str]:
+        """The engine function for this run and its name (once per run). The kernel
+        steps plain fixed-step Jacobi and Gauss-Seidel; the iterative methods (their
+        own engine, over saved FMU states), input extrapolation and step control (which
+        steps the plan itself) run on Python."""
+        python_engine = iteration or PYTHON_ENGINES[self.sc.method]
+        python_only = STEP_CONTROL_REASON if controller is not None else native.coupling_reason(stepping)
         if callable(engine):
-            return engine, getattr(engine, "__name__", type(engine).__name__)
+            name = getattr(engine, "__name__", type(engine).__name__)
+            if iteration is None and controller is None:
+                return engine, name
+            log.info("engine %s not used: %s; stepping with the Python engine", name, python_only)
+            return python_engine, "python"
         if engine == "native":
-            reason = native.unsupported_reason(stepping)
+            reason = python_only or native.unsupported_reason(stepping)
             if reason is None:
                 return native.NativeEngine(stepping, timing), "native"
             log.info("native engine not used: %s; stepping with the Python engine", reason)
-        return PYTHON_ENGINES[self.sc.method], "python"
+        return python_engine, "python"
+
+    def _step_fixed(self, stepping: Stepping, engine: Engine, progress: bool, k_snapshot: int | None,
+                    snapshot_file: str | Path | None) -> None:
+        """The fixed-step run from ``stepping.k_done`` (0, or a restored snapshot's) to
+        the stop, saving a snapshot on the way when asked."""
+        if k_snapshot is not None and k_snapshot >= stepping.k_done:
+            self._step_all(stepping, engine, progress, k_snapshot)
+            save_snapshot(snapshot_file, self.system, stepping, self.instances, self.slopes)
+        self._step_all(stepping, engine, progress, stepping.n_steps)
+
+    def check_rollback_possible(self) -> None:
+        """ScenarioError when a component cannot get and set its FMU state."""
+        for name, inst in self.instances.items():
+            if not inst.can_get_and_set_state():
+                raise ScenarioError(self.sc.path, "$.algorithm.method",
+                                    f"{self.sc.method} repeats steps from saved FMU states, but component {name!r} "
+                                    f"({self.system.components[name].spec.fmu}) cannot get and set its state "
+                                    f"(canGetAndSetFMUstate is false); use \"jacobi\" or \"gauss-seidel\"")
 
     @staticmethod
-    def _step_all(stepping: Stepping, engine: Engine, progress: bool) -> None:
-        """All base steps, in chunks of 1/200 of the run when a progress bar is shown."""
-        n_steps = stepping.n_steps
+    def _step_all(stepping: Stepping, engine: Engine, progress: bool, k_end: int) -> None:
+        """Base steps from ``stepping.k_done`` to ``k_end``, in chunks of 1/200 of the
+        run when a progress bar is shown."""
+        n_steps, k_begin = stepping.n_steps, stepping.k_done
         # short runs (under 20 000 steps) show no display
-        bar = progress_meter(n_steps, "step", "simulating", time_per_unit_s=stepping.step_s,
-                             start_time_s=stepping.start_s) if progress and n_steps >= 20000 else None
-        chunk = max(1, n_steps // 200) if bar is not None else n_steps
+        bar = progress_meter(k_end - k_begin, "step", "simulating", time_per_unit_s=stepping.step_s,
+                             start_time_s=stepping.start_s + k_begin * stepping.step_s) \
+            if progress and k_end - k_begin >= 20000 else None
+        chunk = max(1, n_steps // 200) if bar is not None else max(1, k_end - k_begin)
         try:
-            for k in range(0, n_steps, chunk):
-                k_end = min(n_steps, k + chunk)
-                engine(stepping, k, k_end)
+            for k in range(k_begin, k_end, chunk):
+                k_stop = min(k_end, k + chunk)
+                engine(stepping, k, k_stop)
                 if bar is not None:
-                    bar.update(k_end - k)
+                    bar.update(k_stop - k)
         finally:
             if bar is not None:
                 bar.close()

@@ -41,6 +41,7 @@ class RunData:
     loop_cpu_time_s: float | None = None  # CPU time of the process over that loop
     #: native engine with timing: seconds inside doStep, inside the FMUs' set/get, and in the clock reads
     timing_breakdown_s: dict[str, float] | None = None
+    coupling: dict[str, Any] | None = None   # what an iterative or step-controlled master reports
 
 
 @dataclass
@@ -69,7 +70,7 @@ def build_dataframe(run: RunData) -> pd.DataFrame:
 def run_summary(run: RunData, scenario_name: str, method: str, step_s: float) -> dict[str, Any]:
     """How the run went: scenario, algorithm, time span, steps, wall time."""
     t = run.time_s
-    return {
+    summary = {
         "scenario": scenario_name,
         "complete": run.complete,
         "error": run.error,
@@ -81,6 +82,9 @@ def run_summary(run: RunData, scenario_name: str, method: str, step_s: float) ->
         "wall_time_s": run.wall_time_s,
         "real_time_factor": (float(t[-1] - t[0]) / run.wall_time_s) if len(t) > 1 and run.wall_time_s > 0 else None,
     }
+    if run.coupling:
+        summary["coupling"] = run.coupling
+    return summary
 
 
 # ---------------------------------------------------------------------------------

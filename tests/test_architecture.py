@@ -26,7 +26,8 @@ LAYERS = [
     ["system", "traction.", "listing"],              # build + check; railway KPIs and figures; listings
     ["exchange"],                                    # buffer layout of a built system
     ["signals", "ssp."],                             # signal tables; SSP reader and writer
-    ["adapters."],                                   # FMI adapters behind one protocol
+    ["adapters.", "iterative", "extrapolation", "stepcontrol", "snapshot"],  # FMI adapters; iterative coupling;
+                                                     # input slopes; step control; system snapshots
     ["native."],                                     # the compiled stepping engine (over adapters' FMI calls)
     ["master"],                                      # initialize and step
     ["report."],                                     # the HTML report of a run's folder
