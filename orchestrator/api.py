@@ -18,7 +18,9 @@ from .errors import FMULoadError, ScenarioError
 from .master import Master
 from .report import read_manifest, write_run_report
 from .results import Result, build_dataframe, run_summary, write_results
+from .exchange import build_layout
 from .scenario import Scenario, load_scenario, resolve_scenario_path, scenario_from_document
+from .snapshot import check_snapshot_fits, read_snapshot, snapshot_step
 from .ssp.reader import load_ssp, private_unpack_dir, remove_unpack_dir
 from .ssp.writer import write_ssp
 from .system import System, build_system, parameter_values
@@ -143,7 +145,8 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
         overrides: list[str] | dict | None = None, algorithm: str | None = None,
         step_s: float | None = None, stop_time_s: float | None = None,
         plots: bool = True, progress: bool = False, timing: bool = False,
-        fmu_logging: bool = False, engine: str = "native") -> Result:
+        fmu_logging: bool = False, engine: str = "native", snapshot_at_s: float | None = None,
+        snapshot_file: str | Path | None = None, from_snapshot: str | Path | None = None) -> Result:
     """Run a scenario (a built-in name such as ``"paper1"``, a path, or a dict).
 
     Everything is checked first: a bad scenario or an output folder that cannot be
@@ -158,21 +161,43 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
     ``engine``: ``"native"`` (the compiled stepping kernel; a system it cannot step,
     such as one with a Model Exchange component, runs on Python) or ``"python"``
     (the reference loop); both give the same results bit for bit.
+    ``snapshot_at_s`` and ``snapshot_file``: save the whole system at that time
+    (:mod:`orchestrator.snapshot`); ``from_snapshot``: continue from a snapshot file,
+    a fork when the scenario changes signals, tunable parameters or the stop time.
     """
     system = prepare(scenario, overrides, algorithm, step_s, stop_time_s)
     try:  # an unpacked .ssp is needed until run.json has hashed its FMUs
+        restore = _snapshot_restore(system, snapshot_at_s, snapshot_file, from_snapshot)
         return _run_system(system, None if out_dir is None else Path(out_dir), plots, progress, timing, fmu_logging,
-                           engine)
+                           engine, snapshot_at_s, snapshot_file, restore)
     finally:
         release(system.scenario)
 
 
+def _snapshot_restore(system: System, snapshot_at_s: float | None, snapshot_file: str | Path | None,
+                      from_snapshot: str | Path | None) -> tuple | None:
+    """Check the snapshot options against the system (ScenarioError before anything
+    runs); returns the snapshot to continue from and what its fork changes, or None."""
+    sc = system.scenario
+    if (snapshot_at_s is None) != (snapshot_file is None):
+        raise ScenarioError(sc.path, "--snapshot-at", "a snapshot needs both its time and its file")
+    if snapshot_at_s is not None:
+        snapshot_step(system, snapshot_at_s, "--snapshot-at")
+    if from_snapshot is None:
+        return None
+    snapshot = read_snapshot(from_snapshot)
+    return snapshot, check_snapshot_fits(snapshot, system, build_layout(system))
+
+
 def _run_system(system: System, out_dir: Path | None, plots: bool, progress: bool, timing: bool,
-                fmu_logging: bool, engine: str) -> Result:
+                fmu_logging: bool, engine: str, snapshot_at_s: float | None, snapshot_file: str | Path | None,
+                restore: tuple | None) -> Result:
     sc = system.scenario
     if out_dir is not None:
         check_out_dir(out_dir, sc.path)
-    data = Master(system, logging_on=fmu_logging).run(progress=progress, timing=timing, engine=engine)
+    data = Master(system, logging_on=fmu_logging).run(progress=progress, timing=timing, engine=engine,
+                                                      snapshot_at_s=snapshot_at_s,
+                                                      snapshot_file=snapshot_file, restore=restore)
     df = build_dataframe(data)
     params = parameter_values(system)
     summary = run_summary(data, sc.name, sc.method, sc.step_s)

@@ -95,7 +95,7 @@ class ExchangeLayout:
 
     def stepping_order(self, method: str) -> list[str]:
         """Gauss-Seidel steps in its order; Jacobi in declaration order."""
-        return list(self.gauss_seidel_order) if method == "gauss-seidel" else list(self.components)
+        return list(self.gauss_seidel_order) if method.startswith("gauss-seidel") else list(self.components)
 
 
 class _SlotTable:
@@ -110,15 +110,17 @@ class _SlotTable:
         return slot
 
 
-def build_layout(system: System) -> ExchangeLayout:
-    """Lay out the buffers: exchanged output blocks, then signal slots, then recorded extras."""
+def build_layout(system: System, every_output: bool = False) -> ExchangeLayout:
+    """Lay out the buffers: exchanged output blocks, then signal slots, then recorded extras.
+    ``every_output``: every output goes into its component's output block, read after
+    every step (step control measures its error over all of them, orchestrator.stepcontrol)."""
     slots = _SlotTable()
     kinds: dict[str, dict[str, KindLayout]] = {name: {} for name in system.components}
     exchanged = {conn.source.ref for conn in system.connections}
     exchanged |= {feed.position.ref for feed in system.signals if feed.position is not None}
     for name, comp in system.components.items():
         for kind in EXCHANGEABLE_KINDS:
-            outputs = [v for v in comp.outputs(kind) if v.ref in exchanged]
+            outputs = [v for v in comp.outputs(kind) if every_output or v.ref in exchanged]
             kinds[name][kind] = KindLayout(output_vrs=[v.vr for v in outputs],
                                            output_start=len(slots.names[kind]),
                                            output_names=[v.name for v in outputs])

@@ -42,6 +42,7 @@ class RunData:
     #: native engine with timing: seconds inside doStep, inside the FMUs' set/get, and in the clock reads
     timing_breakdown_s: dict[str, float] | None = None
     interrupted_by: int | None = None  # the signal number that stopped the run early
+    coupling: dict[str, Any] | None = None   # what an iterative or step-controlled master reports
 
 
 @dataclass
@@ -73,7 +74,7 @@ def build_dataframe(run: RunData) -> pd.DataFrame:
 def run_summary(run: RunData, scenario_name: str, method: str, step_s: float) -> dict[str, Any]:
     """How the run went: scenario, algorithm, time span, steps, wall time."""
     t = run.time_s
-    return {
+    summary = {
         "scenario": scenario_name,
         "complete": run.complete,
         "error": run.error,
@@ -86,6 +87,9 @@ def run_summary(run: RunData, scenario_name: str, method: str, step_s: float) ->
         "wall_time_s": run.wall_time_s,
         "real_time_factor": (float(t[-1] - t[0]) / run.wall_time_s) if len(t) > 1 and run.wall_time_s > 0 else None,
     }
+    if run.coupling:
+        summary["coupling"] = run.coupling
+    return summary
 
 
 # ---------------------------------------------------------------------------------

@@ -106,6 +106,10 @@ class Scenario:
     step_s: float = 1e-3
     order: list[str] | None = None
     init_iterations: int = 20
+    iteration_tolerance: float = 1e-6   # jacobi-iterative, gauss-seidel-iterative
+    max_iterations: int = 10
+    extrapolation: str = "none"         # "linear": inputs follow their slopes inside a step
+    step_control: dict | None = None    # {"method", "tolerance", "min_step_s", "max_step_s", "bonds"}
     record: str | list[VarRef] = "outputs"
     decimation: int = 1
     plots: list[int] | None = None
@@ -357,6 +361,9 @@ def parse_scenario(doc: dict, path: Path) -> Scenario:
         components=components, connections=connections, signals=signals,
         method=alg.get("method", "gauss-seidel"), step_s=float(alg.get("step_s", 1e-3)),
         order=alg.get("order"), init_iterations=int(alg.get("init_iterations", 20)),
+        iteration_tolerance=float(alg.get("iteration", {}).get("tolerance", 1e-6)),
+        max_iterations=int(alg.get("iteration", {}).get("max_iterations", 10)),
+        extrapolation=alg.get("extrapolation", "none"), step_control=alg.get("step_control"),
         record=record, decimation=int(rec.get("decimation", 1)),
         plots=[int(n) for n in doc["plots"]] if "plots" in doc else None, raw=doc,
     )

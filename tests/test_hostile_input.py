@@ -447,8 +447,8 @@ def test_tiny_steps_warn_with_the_step_count_and_the_expected_time(tmp_path):
 
 def test_the_bar_shows_on_a_run_expected_to_take_seconds_even_with_few_steps(capsys):
     """100 steps expected to take 10 s (solver_step 1e-9 makes each step long)."""
-    stepping = SimpleNamespace(n_steps=100, step_s=1e-3, start_s=0.0)
+    stepping = SimpleNamespace(n_steps=100, step_s=1e-3, start_s=0.0, k_done=0)
     chunks = []
-    Master._step_all(stepping, lambda s, k0, k1: chunks.append((k0, k1)), True, expected_wall_s=10.0)
+    Master._step_all(stepping, lambda s, k0, k1: chunks.append((k0, k1)), True, 100, expected_wall_s=10.0)
     assert "simulating" in capsys.readouterr().err
     assert chunks[0] == (0, 1) and len(chunks) == 100  # a step takes 0.1 s: one per chunk

@@ -172,9 +172,29 @@ def load_library() -> ctypes.CDLL:
     return _LIBRARY
 
 
+#: the master algorithms the kernel steps (plain fixed-step Jacobi and Gauss-Seidel)
+KERNEL_METHODS = ("jacobi", "gauss-seidel")
+
+
+def coupling_reason(stepping) -> str | None:
+    """Why the kernel cannot do this Stepping's coupling (None when it can): it calls
+    set, doStep and get only, so neither the steps an iterative method repeats from
+    saved FMU states nor the input slopes of extrapolation (set by Python wrappers of
+    set_inputs and kept by ``stepping.after_step``)."""
+    if stepping.method not in KERNEL_METHODS:
+        return f"{stepping.method} repeats each step from saved FMU states"
+    if stepping.after_step is not None:
+        return "input extrapolation sets the inputs' slopes and keeps them in Python"
+    return None
+
+
 def unsupported_reason(stepping) -> str | None:
-    """Why the kernel cannot step this Stepping (None when it can): a component
-    that is not stepped by plain FMI calls (Model Exchange), or no built kernel."""
+    """Why the kernel cannot step this Stepping (None when it can): a coupling it
+    does not do (:func:`coupling_reason`), a component that is not stepped by plain
+    FMI calls (Model Exchange), or no built kernel."""
+    reason = coupling_reason(stepping)
+    if reason is not None:
+        return reason
     for entry in stepping.plan:
         if entry.calls is None:
             return f"{entry.name} is not a Co-Simulation FMU (a Model Exchange component is integrated by the master)"
@@ -202,6 +222,9 @@ class NativeEngine:
     (:meth:`timing_breakdown_s`)."""
 
     def __init__(self, stepping, timing: bool = False):
+        reason = coupling_reason(stepping)
+        if reason is not None:
+            raise ValueError(f"the native engine cannot step this run: {reason}")
         self.stepping = stepping
         self.calls: list[FmiCalls] = [entry.calls for entry in stepping.plan]
         self.names = [entry.name for entry in stepping.plan]
