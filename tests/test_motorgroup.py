@@ -28,6 +28,11 @@ L_ARM = LQ + L2
 IF_FULL = UF / RF                 # 22.78 A, the paper's "about 22 A"
 ESTABLISHED = {"i_f_start": IF_FULL}   # field already built up (x_field then starts at Rf*i_f = uf)
 K_EB = 0.9                        # the model's e_b_ref share of v_dc (set explicitly)
+# the reversal sequence on its own: reversed as soon as the request passes 20 N.m
+# (the default hysteresis in torque and time is tested on its own)
+AT_ONCE = {"reversal_delay": 0.0, "torque_deadband": 20.0}
+# the field-weakening PI on its own, without the open-circuit voltage margin
+NO_OPEN_CIRCUIT_LIMIT = {"k_emf_open": 10.0}
 
 
 def flux(i_f, i_q, a=A, b=B, aa=AA, nn=NN):
@@ -117,10 +122,12 @@ def test_locked_rotor_torque_at_460_A(path):
 
 def test_armature_reaction_cancels_but_never_reverses_the_flux(path):
     """A weak field (i_f = 0.8 A, just above iv_rf, built by a 20 V source) and a full
-    request at standstill: the current reaches 460 A long before the field builds up, the armature reaction
+    request at standstill, with the current limit of the field present switched off
+    (field_return_fraction 0.01: full current at 1 % of the reference flux): the current
+    reaches 460 A long before the field builds up, the armature reaction
     aa*|i_a|^nn then exceeds a*(1-exp(-b*|i_f|)) and Eq 13's max(0, ...) holds the flux
     (and the torque) at zero instead of reversing it."""
-    r = sim(path, 1.0, (V_DC, 0.0, 5000.0), start={"i_f_start": 0.8, "uf": 20.0},
+    r = sim(path, 1.0, (V_DC, 0.0, 5000.0), start={"i_f_start": 0.8, "uf": 20.0, "field_return_fraction": 0.01},
             outputs=("torque", "i_a", "i_f", "phi"), step=1e-4)
     reaction_wins = A * (1 - np.exp(-B * np.abs(r["i_f"]))) < AA * np.abs(r["i_a"]) ** NN
     assert reaction_wins.sum() > 100
@@ -176,7 +183,7 @@ def test_field_weakens_at_high_speed_and_e_b_meets_its_reference(path):
     the field is weakened until |e_b| = e_b_ref = k_eb*v_dc - (Rq+R2)*iref = 608 V, so
     phi = e_b_ref/(2*Ke*omega) and torque = 2*Kt*phi*iref; that is also torque_max."""
     rq, omega = 0.1128, 300.0
-    r = sim(path, 15.0, (V_DC, omega, 5000.0), start={**ESTABLISHED, "Rq": rq, "k_eb": K_EB},
+    r = sim(path, 15.0, (V_DC, omega, 5000.0), start={**ESTABLISHED, **NO_OPEN_CIRCUIT_LIMIT, "Rq": rq, "k_eb": K_EB},
             outputs=("torque", "i_a", "i_f", "e_b", "e_b_ref", "phi", "torque_max", "duty"), step=1e-2)
     e_ref = K_EB * V_DC - (rq + R2) * IREF
     assert last(r, "e_b_ref") == pytest.approx(e_ref, rel=1e-9)
@@ -220,7 +227,7 @@ def test_field_reversal_sequence_and_regenerative_braking(path):
     rows = [(0.0, V_DC, omega, 800.0), (t_switch, V_DC, omega, 800.0),
             (t_switch, V_DC, omega, -1500.0), (10.0, V_DC, omega, -1500.0)]
     outs = ("torque", "i_a", "i_f", "e_b", "duty", "i_dc", "p_dc", "reversal_phase", "braking", "v_f")
-    r = sim(path, 10.0, rows, start=ESTABLISHED, outputs=outs, step=1e-4)
+    r = sim(path, 10.0, rows, start={**ESTABLISHED, **AT_ONCE}, outputs=outs, step=1e-4)
     t, phase = r["time"], r["reversal_phase"]
     changes = [(t[k + 1], phase[k + 1]) for k in np.nonzero(np.diff(phase))[0]]
     assert [p for _, p in changes] == [1, 2, 0]
@@ -275,8 +282,8 @@ def test_reversal_agrees_between_co_simulation_and_model_exchange(path):
     rows = [(0.0, V_DC, omega, 800.0), (1.0, V_DC, omega, 800.0),
             (1.0, V_DC, omega, -1500.0), (3.0, V_DC, omega, -1500.0)]
     outs = ("torque", "i_f", "reversal_phase")
-    cs = sim(path, 3.0, rows, start=ESTABLISHED, outputs=outs, step=1e-3)
-    me = sim(path, 3.0, rows, start=ESTABLISHED, outputs=outs, step=1e-3, fmi_type="ModelExchange",
+    cs = sim(path, 3.0, rows, start={**ESTABLISHED, **AT_ONCE}, outputs=outs, step=1e-3)
+    me = sim(path, 3.0, rows, start={**ESTABLISHED, **AT_ONCE}, outputs=outs, step=1e-3, fmi_type="ModelExchange",
              solver="CVode", relative_tolerance=1e-8)
 
     def switches(r):
@@ -467,7 +474,7 @@ def test_reversal_withdrawn_midway_never_gives_torque_against_the_request(path):
     w = 150.0
     rows = [(0.0, V_DC, w, 1000.0), (1.0, V_DC, w, 1000.0), (1.0, V_DC, w, -1000.0),
             (1.6, V_DC, w, -1000.0), (1.6, V_DC, w, 1000.0), (5.0, V_DC, w, 1000.0)]
-    r = sim(path, 5.0, rows, start=ESTABLISHED,
+    r = sim(path, 5.0, rows, start={**ESTABLISHED, **AT_ONCE},
             outputs=("torque", "torque_ref", "i_a", "i_f", "reversal_phase", "torque_max"))
     # while the current runs down (phase 1) the old torque decays; once the field
     # reverses (phase 2) and after (phase 0) nothing may push against the request
@@ -494,3 +501,96 @@ def test_events_are_located_inside_the_solver_step(path):
     assert np.max(np.abs(coarse["i_a"] - fine["i_a"])) < 1.0          # A
     assert np.max(np.abs(coarse["torque"] - fine["torque"])) < 1.0    # N.m
     assert np.max(np.abs(coarse["i_f"] - fine["i_f"])) < 1e-4         # A
+
+
+# ---- drive realism (issue 10): voltage margin, field return, reversal hysteresis,
+# ---- field converter on the DC link --------------------------------------------------
+
+def saturation(i_f):
+    """Eq 13's saturation term a*(1 - exp(-b*|i_f|)) (flux*100 before armature reaction)."""
+    return A * (1.0 - np.exp(-B * np.abs(i_f)))
+
+
+def test_open_circuit_voltage_margin_limits_the_field_at_high_speed(path):
+    """Realistic Rq, 300 rad/s, full request, k_emf_open = 0.95: the field settles where
+    the induced voltage without armature current would be 0.95*v_dc,
+    2*Ke*a*(1 - exp(-b*i_f))/100*omega = 0.95*750 V, so i_f = -ln(1 - s/a)/b with
+    s = 100*0.95*750/(2*Ke*omega); the torque is 2*Kt*phi(i_f, iref)*iref, and that is
+    torque_max. When the request then falls to zero and the armature reaction with the
+    current, |e_b| stays below v_dc: the chopper is never blocked."""
+    rq, omega = 0.1128, 300.0
+    rows = [(0.0, V_DC, omega, 5000.0), (12.0, V_DC, omega, 5000.0), (12.0, V_DC, omega, 0.0),
+            (14.0, V_DC, omega, 0.0)]
+    r = sim(path, 14.0, rows, start={**ESTABLISHED, "Rq": rq, "k_eb": K_EB, "k_emf_open": 0.95},
+            outputs=("torque", "i_a", "i_f", "e_b", "torque_max"), step=1e-2)
+    s_open = 100 * 0.95 * V_DC / (2 * KE * omega)
+    i_open = -math.log(1 - s_open / A) / B
+    k = np.searchsorted(r["time"], 11.99)
+    assert r["i_f"][k] == pytest.approx(i_open, rel=2e-3)
+    assert r["i_a"][k] == pytest.approx(IREF, rel=1e-6)
+    torque = 2 * KT * flux(i_open, IREF) * IREF
+    assert r["torque"][k] == pytest.approx(torque, rel=3e-3)
+    assert r["torque_max"][k] == pytest.approx(torque, rel=1e-3)
+    after = r["time"] > 12.0
+    assert np.max(np.abs(r["e_b"][after])) < 0.96 * V_DC
+
+
+def test_current_comes_back_only_with_the_field_after_a_reversal(path):
+    """After the field reversal the armature current reference is limited to the cap
+    times sat(i_f)/(field_return_fraction*sat(i_f_ref)): i_a never exceeds it (plus the
+    20 Hz loop's lag, 5 % of iqm), and so the torque per ampere is never that of an
+    almost absent field."""
+    omega = 150.0
+    rows = [(0.0, V_DC, omega, 800.0), (1.0, V_DC, omega, 800.0),
+            (1.0, V_DC, omega, -3000.0), (6.0, V_DC, omega, -3000.0)]
+    r = sim(path, 6.0, rows, start={**ESTABLISHED, **AT_ONCE},
+            outputs=("i_a", "i_f", "i_f_ref", "reversal_phase"), step=1e-3)
+    running_again = (r["time"] > 1.05) & (r["reversal_phase"] == 0)
+    assert running_again.any()
+    ratio = np.where(r["i_f"] < 0, saturation(r["i_f"]) / (0.8 * saturation(r["i_f_ref"])), 0.0)
+    allowed = IQM * np.minimum(1.0, ratio) + 0.05 * IQM
+    assert np.all(r["i_a"][running_again] <= allowed[running_again])
+    assert np.max(r["i_a"][running_again]) > 0.9 * IQM * 0.5   # and it does come back
+
+
+def test_reversal_waits_for_torque_and_time_hysteresis(path):
+    """Defaults torque_deadband 150 N.m, reversal_delay 1 s: a braking request of
+    100 N.m never reverses the field; one of 1500 N.m held 0.5 s and withdrawn does not
+    either; held longer, the reversal sequence starts exactly 1 s after the request."""
+    omega = 150.0
+    small = [(0.0, V_DC, omega, 800.0), (1.0, V_DC, omega, 800.0), (1.0, V_DC, omega, -100.0), (4.0, V_DC, omega, -100.0)]
+    r = sim(path, 4.0, small, start=ESTABLISHED, outputs=("reversal_phase", "braking"), step=1e-3)
+    assert np.all(r["reversal_phase"] == 0) and not np.any(r["braking"])
+    brief = [(0.0, V_DC, omega, 800.0), (1.0, V_DC, omega, 800.0), (1.0, V_DC, omega, -1500.0),
+             (1.5, V_DC, omega, -1500.0), (1.5, V_DC, omega, 800.0), (4.0, V_DC, omega, 800.0)]
+    r = sim(path, 4.0, brief, start=ESTABLISHED, outputs=("reversal_phase",), step=1e-3)
+    assert np.all(r["reversal_phase"] == 0)
+    held = [(0.0, V_DC, omega, 800.0), (1.0, V_DC, omega, 800.0), (1.0, V_DC, omega, -1500.0), (4.0, V_DC, omega, -1500.0)]
+    r = sim(path, 4.0, held, start=ESTABLISHED, outputs=("reversal_phase",), step=1e-3)
+    # (the current is already down: no torque is given against the request meanwhile,
+    # so the sequence goes straight to reversing the field)
+    t_reversal = r["time"][np.flatnonzero(r["reversal_phase"] != 0)[0]]
+    assert t_reversal == pytest.approx(2.0, abs=1.5e-3)
+
+
+def test_field_converter_on_the_dc_link_draws_the_excitation_power(path):
+    """field_from_dc_link, at standstill with no torque: the field builds from zero with
+    v_f = +uf; the converter draws i_dc = v_f*i_f/(eta*v_dc) (eta = 0.95), its losses are
+    (1/eta - 1)*v_f*i_f, and e_dc = e_dc_field = e_field + e_loss_field_converter, with
+    e_field = e_loss_field + Lf*i_f^2/2 (the field circuit's own balance)."""
+    eta = 0.95
+    r = sim(path, 5.0, (V_DC, 0.0, 0.0), start={"field_from_dc_link": True, "eta_field_converter": eta},
+            outputs=("i_f", "v_f", "i_dc", "i_dc_field", "i_a", "e_dc", "e_dc_field", "e_field",
+                     "e_loss_field", "e_loss_field_converter"), step=1e-3)
+    assert np.all(r["v_f"][1:] == pytest.approx(UF))
+    expected_i_dc = r["v_f"] * r["i_f"] / (eta * V_DC)
+    assert np.max(np.abs(r["i_dc_field"] - expected_i_dc)) < 1e-9
+    assert np.max(np.abs(r["i_dc"] - r["i_dc_field"] - r["i_a"])) < 1e-9   # duty*i_a with i_a = 0
+    assert last(r, "e_dc") == pytest.approx(last(r, "e_dc_field"), rel=1e-9)
+    assert last(r, "e_dc_field") == pytest.approx(last(r, "e_field") / eta, rel=1e-6)
+    assert last(r, "e_loss_field_converter") == pytest.approx((1 / eta - 1) * last(r, "e_field"), rel=1e-6)
+    i_f = last(r, "i_f")
+    assert last(r, "e_field") == pytest.approx(last(r, "e_loss_field") + 0.5 * LF * i_f ** 2, rel=1e-6)
+    # the ideal source (default) draws nothing from the link
+    ideal = sim(path, 1.0, (V_DC, 0.0, 0.0), outputs=("i_dc", "e_dc_field"), step=1e-3)
+    assert np.all(ideal["i_dc"] == 0.0) and last(ideal, "e_dc_field") == 0.0

@@ -80,6 +80,23 @@ static double carrier_at(const ModelData *m, double t) {
 
 static double carrier(const ModelData *m) { return carrier_at(m, m->time); }
 
+/* Highest field current the field weakening may ask for (magnitude): full field
+ * (if_max, or uf/Rf if lower), and no more than the field whose open-circuit induced
+ * voltage 2*Ke*phi(i_f, 0)*|omega_m| (Eq 13 without armature reaction) is
+ * k_emf_open*v_dc; never below if_min. With it, an armature current that falls (and
+ * takes its armature reaction with it) cannot leave an induced voltage above the DC
+ * link that blocks the chopper (docs/design.md, decision (new): voltage margin of the
+ * field weakening). */
+static double field_limit(const ModelData *m) {
+    const double if_full = fmin(m->if_max, m->uf / m->Rf);
+    const double w = fabs(m->omega_m);
+    const double sat_open = w > 0.0 ? 100.0 * m->k_emf_open * fmax(m->v_dc, 0.0) / (2.0 * m->Ke * w) : INFINITY;
+    double i_open;
+    if (sat_open >= m->a) return if_full; /* the curve never gets there */
+    i_open = -log(1.0 - sat_open / m->a) / m->b; /* inverse of Eq 13's saturation term */
+    return fmax(fmin(if_full, i_open), fmin(m->if_min, if_full));
+}
+
 /* Largest armature current reference in the direction dir. Braking: iqm. Motoring:
  * iref, but in field weakening no more than the current of maximum torque: with
  * |e_b| held at e_b_ref = k_eb*v_dc - R*i, the torque 2*Kt*phi*i is proportional to
@@ -93,7 +110,7 @@ static double current_cap(const ModelData *m, int dir) {
     const double e_max = m->k_eb * m->v_dc;
     double phi_full, i_opt, i_fw;
     if (dir < 0) return m->iqm;
-    phi_full = flux_magnitude(m, flux_saturation(m, fmin(m->if_max, m->uf / m->Rf)), m->iref);
+    phi_full = flux_magnitude(m, flux_saturation(m, field_limit(m)), m->iref);
     i_opt = e_max / (2.0 * r);
     i_fw = (e_max - 2.0 * m->Ke * phi_full * fabs(m->omega_m)) / r;
     return clamp(fmax(i_opt, i_fw), 0.0, m->iref);
@@ -102,7 +119,8 @@ static double current_cap(const ModelData *m, int dir) {
 /* Steady-state torque magnitude the group can give at this speed and v_dc, in the
  * direction dir (+1 motoring, -1 braking), with the controllers' own limits:
  * armature current up to current_cap; field current between if_min and full field
- * (if_max, or uf/Rf if lower); field weakened so that |e_b| <= e_b_ref(i); current
+ * (if_max, or uf/Rf if lower) and below the open-circuit limit of field_limit; field
+ * weakened so that |e_b| <= e_b_ref(i); current
  * limited by the chopper voltage: motoring (Rq+R2)*i <= v_dc - |e_b| (duty 1),
  * braking (Rq+R2)*i <= |e_b| (duty 1, armature short-circuited: the electric brake
  * fades towards standstill). A few fixed-point passes settle the armature reaction. */
@@ -110,7 +128,7 @@ static double torque_limit(const ModelData *m, int dir) {
     const double r = m->Rq + m->R2;
     const double w = fabs(m->omega_m);
     const double i_lim = current_cap(m, dir);
-    const double if_full = fmin(m->if_max, m->uf / m->Rf);
+    const double if_full = field_limit(m);
     const double sat_full = flux_saturation(m, if_full);
     const double sat_low = flux_saturation(m, fmin(m->if_min, if_full));
     const double ke2 = 2.0 * m->Ke;
@@ -137,6 +155,7 @@ static void update_limits(ModelData *m) {
     if (m->v_dc == s->limits_v_dc && m->omega_m == s->limits_omega_m) return;
     s->limits_v_dc = m->v_dc;
     s->limits_omega_m = m->omega_m;
+    s->field_limit = field_limit(m);
     s->current_cap_motoring = current_cap(m, 1);
     s->torque_max_motoring = torque_limit(m, 1);
     s->torque_max_braking = torque_limit(m, -1);
@@ -147,7 +166,8 @@ void model_calculate(ModelData *m) {
     const int dir = m->in.field_dir < 0 ? -1 : 1; /* +1: motoring circuit and field */
     const double v_div = fmax(m->v_dc, VDC_DIVISION_MIN);
     double phi, e_b, t_dem, i_lim, i_dem, i_ref, e_ref, gain, err_w, ifm_u, ifm, i_f_ref;
-    double err_f, vf_u, v_f, err_a, va_u, duty, va_avg, v_a, i_dc, di_a;
+    double field_ratio, uf_now, err_f, vf_u, v_f, p_field, p_field_in, i_dc_field;
+    double err_a, va_u, duty, va_avg, v_a, i_dc, di_a;
 
     update_limits(m);
 
@@ -155,16 +175,14 @@ void model_calculate(ModelData *m) {
     phi = flux(m, m->i_f, m->i_a);
     e_b = 2.0 * m->Ke * phi * m->omega_m;
 
-    /* Armature current reference: the group torque 2*Kt*phi*i_a (Eq 15) asked for,
-     * in the direction the field allows; limited by current_cap (iref, or less in field
- * weakening, when motoring; iqm when braking);
-     * zero while the current is brought down for (or blocked during) a reversal. */
+    /* Armature current demand: the group torque 2*Kt*phi*i_a (Eq 15) asked for, in
+     * the direction the field allows; limited by current_cap (iref, or less in field
+     * weakening, when motoring; iqm when braking). */
     i_lim = dir < 0 ? m->iqm : m->in.current_cap_motoring; /* current_cap(m, dir) */
     t_dem = dir * m->torque_ref > 0.0 ? fabs(m->torque_ref) : 0.0;
     if (t_dem <= 0.0) i_dem = 0.0;
     else if (2.0 * m->Kt * fabs(phi) * i_lim <= t_dem) i_dem = i_lim;
     else i_dem = t_dem / (2.0 * m->Kt * fabs(phi));
-    i_ref = m->in.phase == REVERSAL_RUNNING ? i_dem : 0.0;
 
     /* Induced-voltage reference from v_dc and the armature current reference
      * (section 1): the EMF the chopper can still oppose (motoring) or return to the
@@ -176,16 +194,33 @@ void model_calculate(ModelData *m) {
     gain = 2.0 * m->Ke * fmax(fabs(m->omega_m), OMEGA_SCHEDULE_MIN) * flux_slope(m, m->i_f);
     err_w = clamp((e_ref - fabs(e_b)) / gain, -WEAKENING_ERROR_MAX, WEAKENING_ERROR_MAX);
     ifm_u = m->if_max + m->kp_eb * err_w + m->x_weakening;
-    ifm = clamp(ifm_u, m->if_min, m->if_max);
+    ifm = clamp(ifm_u, m->if_min, m->in.field_limit);
     m->der_x_weakening = m->ki_eb * err_w + (m->ki_eb / m->kp_eb) * (ifm - ifm_u);
     i_f_ref = dir * ifm;
 
-    /* Field current PI and the ideal excitation source +-uf (decision 13). */
+    /* Armature current reference: the demand, limited while the field is not there
+     * (after a reversal, or building at power-on) in proportion to the Eq 13
+     * saturation flux present over field_return_fraction of the reference's; zero
+     * while the current is brought down for (or blocked during) a reversal
+     * (docs/design.md, decision (new): current re-established with the field). */
+    field_ratio = dir * m->i_f > 0.0
+        ? flux_saturation(m, m->i_f) / (m->field_return_fraction * flux_saturation(m, ifm)) : 0.0;
+    i_ref = m->in.phase == REVERSAL_RUNNING ? fmin(i_dem, i_lim * fmin(1.0, field_ratio)) : 0.0;
+
+    /* Field current PI and the excitation: the ideal source +-uf (decision 13), or
+     * the field converter on the DC link, which cannot give more than v_dc. */
+    uf_now = m->field_from_dc_link ? fmin(m->uf, fmax(m->v_dc, 0.0)) : m->uf;
     err_f = i_f_ref - m->i_f;
     vf_u = m->kp_field * err_f + m->x_field;
-    v_f = clamp(vf_u, -m->uf, m->uf);
+    v_f = clamp(vf_u, -uf_now, uf_now);
     m->der_x_field = m->ki_field * err_f + (m->ki_field / m->kp_field) * (v_f - vf_u);
     m->der_i_f = (v_f - m->Rf * m->i_f) / m->Lf;
+    /* Field converter input: its losses on top of what it feeds, or taken from what
+     * the field returns (a reversal takes the field's magnetic energy back). */
+    p_field = v_f * m->i_f;
+    p_field_in = !m->field_from_dc_link ? 0.0
+        : (p_field >= 0.0 ? p_field / m->eta_field_converter : p_field * m->eta_field_converter);
+    i_dc_field = p_field_in / v_div;
 
     /* Armature current PI with feed-forward of e_b: armature voltage command, then the
      * duty that gives it in the present circuit. */
@@ -240,14 +275,15 @@ void model_calculate(ModelData *m) {
     m->phi = phi;
     m->e_b = e_b;
     m->torque = 2.0 * m->Kt * phi * m->i_a;
-    m->i_dc = i_dc;
+    m->i_dc = i_dc + i_dc_field;
+    m->i_dc_field = i_dc_field;
     m->duty = duty;
     m->v_a = v_a;
     m->v_f = v_f;
     m->i_a_ref = i_ref;
     m->i_f_ref = i_f_ref;
     m->e_b_ref = e_ref;
-    m->p_dc = m->v_dc * i_dc;
+    m->p_dc = m->v_dc * m->i_dc;
     m->p_mech = m->torque * m->omega_m;
     m->w_armature = 0.5 * l * m->i_a * m->i_a;
     m->w_field = 0.5 * m->Lf * m->i_f * m->i_f;
@@ -263,15 +299,30 @@ void model_calculate(ModelData *m) {
     m->der_e_dc = m->p_dc;
     m->der_e_mech = m->p_mech;
     m->der_e_loss_armature = r * m->i_a * m->i_a;
-    m->der_e_field = v_f * m->i_f;
+    m->der_e_field = p_field;
     m->der_e_loss_field = m->Rf * m->i_f * m->i_f;
+    m->der_e_dc_field = m->v_dc * i_dc_field;
+    m->der_e_loss_field_converter = m->v_dc * i_dc_field - p_field;
 }
 
 /* One transition of the field-reversal sequence; returns 1 when something changed. */
 static int reversal_transition(ModelData *m) {
     ModelInternal *s = &m->in;
+    /* Hysteresis in torque and time (docs/design.md, decision (new): reversal
+     * hysteresis): the request must pass torque_deadband to the other side and still
+     * be there reversal_delay later (a time event) before the target direction flips. */
     if (s->target_dir * m->torque_ref < -m->torque_deadband + fmin(EVENT_TOL_TORQUE, 0.5 * m->torque_deadband)) {
-        s->target_dir = -s->target_dir; /* the request changed direction */
+        if (isnan(s->t_request)) {
+            s->t_request = m->time; /* the request changed direction: wait */
+            return 1;
+        }
+        if (m->time >= s->t_request + m->reversal_delay - 1e-12) {
+            s->target_dir = -s->target_dir; /* held long enough: reverse */
+            s->t_request = NAN;
+            return 1;
+        }
+    } else if (!isnan(s->t_request)) {
+        s->t_request = NAN; /* withdrawn within the delay */
         return 1;
     }
     switch (s->phase) {
@@ -314,7 +365,6 @@ static void update_gate(ModelData *m) {
     ModelInternal *s = &m->in;
     if (!m->pwm) {
         s->gate = 0;
-        m->next_event_time = INFINITY;
         return;
     }
     if (m->time >= s->t_sample - 1e-12) {
@@ -323,7 +373,14 @@ static void update_gate(ModelData *m) {
     }
     if (s->phase != REVERSAL_RUNNING) s->duty_held = 0.0; /* GTO kept off */
     s->gate = s->duty_held > carrier_at(m, m->time + PWM_LOOKAHEAD);
-    m->next_event_time = s->t_sample;
+}
+
+/* Next time event: the carrier valley (pwm) or the end of a pending reversal delay. */
+static void schedule_time_events(ModelData *m) {
+    const ModelInternal *s = &m->in;
+    double next = m->pwm ? s->t_sample : INFINITY;
+    if (!isnan(s->t_request)) next = fmin(next, s->t_request + m->reversal_delay);
+    m->next_event_time = next;
 }
 
 void model_init(ModelData *m) {
@@ -337,6 +394,7 @@ void model_init(ModelData *m) {
     m->ki_eb = PI_2 * m->f_weakening;
     s->limits_v_dc = NAN; /* the parameters may have changed: limits not yet computed */
     s->limits_omega_m = NAN;
+    s->t_request = NAN;
 
     /* Field direction from the start field current, or from the request if there is
      * no field yet; a field below iv_rf is still being established (chopper blocked). */
@@ -354,6 +412,7 @@ void model_init(ModelData *m) {
     s->conducting = 1;
     model_calculate(m);
     update_gate(m);
+    schedule_time_events(m);
     model_calculate(m);
     s->conducting = m->i_a > 0.0 || m->v_drive > 0.0;
 }
@@ -406,6 +465,7 @@ bool model_event_update(ModelData *m) {
     }
     model_calculate(m); /* duty in the new phase */
     update_gate(m);
+    schedule_time_events(m);
     model_calculate(m); /* applied voltage with the new gate */
     reset = update_conduction(m);
     return reset;

@@ -54,7 +54,12 @@
     X(T_REAL, k_eb, C_PARAMETER, V_FIXED, I_EXACT, 0.9, 0.1, 1, "1", "Share of v_dc given to the induced voltage in the reference (paper section 1: from v_dc and the armature current reference): motoring e_b_ref = k_eb*v_dc - (Rq+R2)*i_a_ref, braking e_b_ref = k_eb*v_dc + (Rq+R2)*i_a_ref; the rest is duty-cycle headroom of the current loop") \
     X(T_REAL, if_max, C_PARAMETER, V_FIXED, I_EXACT, 23, 1e-3, INF, "A", "Field current reference at full field; just above uf/Rf = 22.8 A, so at full field the excitation source saturates at uf and i_f = uf/Rf (paper section 2.2: about 22 A)") \
     X(T_REAL, if_min, C_PARAMETER, V_FIXED, I_EXACT, 2, 0, INF, "A", "Lowest field current reference in field weakening (2 A gives about 18 % of the full flux); below it the drive is voltage limited") \
-    X(T_REAL, torque_deadband, C_PARAMETER, V_FIXED, I_EXACT, 20, 0, INF, "N.m", "A field reversal is started when torque_ref passes this far to the other side of zero (hysteresis against chattering reversals)") \
+    X(T_REAL, torque_deadband, C_PARAMETER, V_FIXED, I_EXACT, 150, 0, INF, "N.m", "Torque hysteresis of a field reversal: it is started only when torque_ref has passed this far to the other side of zero for reversal_delay (docs/design.md, decision (new): reversal hysteresis). 150 N.m per group is 6.1 kN at the wheels with Table 1 (ng = 6.92, r0 = 0.34 m, both groups), about 0.15 m/s2: a smaller braking demand is left to coasting and the mechanical brake") \
+    X(T_REAL, reversal_delay, C_PARAMETER, V_FIXED, I_EXACT, 1.0, 0, INF, "s", "Time the request must stay beyond torque_deadband on the other side before the field is reversed (a time event); 0 = at once") \
+    X(T_REAL, field_return_fraction, C_PARAMETER, V_FIXED, I_EXACT, 0.8, 0.01, 1, "1", "The armature current limit rises with the field actually present: i_a_ref <= cap * min(1, sat(i_f)/(field_return_fraction*sat(i_f_ref))), sat the Eq 13 saturation term; so after a reversal, or while the field builds at power-on, the current is re-established only as the field returns, full once the field gives this fraction of its reference flux (docs/design.md, decision (new): current re-established with the field)") \
+    X(T_REAL, k_emf_open, C_PARAMETER, V_FIXED, I_EXACT, 0.95, 0.1, 10, "1", "Voltage margin of the field weakening: the field current reference is limited so that the open-circuit induced voltage 2*Ke*phi(i_f, i_a = 0)*|omega_m| stays below k_emf_open*v_dc, so when the armature current falls and its armature reaction vanishes the induced voltage cannot exceed the DC link and block the chopper (docs/design.md, decision (new): voltage margin of the field weakening)") \
+    X(T_BOOLEAN, field_from_dc_link, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 1, "", "False: the excitation is an ideal source of +-uf (paper runs, docs/design.md, decision 13). True: a field converter (H-bridge) fed from the DC link gives v_f in [-min(uf, v_dc), min(uf, v_dc)] and draws its input power v_f*i_f/eta_field_converter (or v_f*i_f*eta_field_converter when the field returns energy) from v_dc, as part of i_dc (docs/design.md, decision (new): field converter on the DC link)") \
+    X(T_REAL, eta_field_converter, C_PARAMETER, V_FIXED, I_EXACT, 0.95, 0.01, 1, "1", "Efficiency of the field converter (field_from_dc_link): its losses are (1/eta - 1)*v_f*i_f feeding the field, (1 - eta)*|v_f*i_f| returning energy") \
     X(T_BOOLEAN, pwm, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 1, "", "False: averaged chopper (duty-cycle model, default). True: switched GTO at f_pwm: the duty command is sampled at each valley of a triangle carrier (a time event) and compared with the carrier, each crossing an event; set solver_step to about 1e-5 s or less in Co-Simulation") \
     X(T_REAL, f_pwm, C_PARAMETER, V_FIXED, I_EXACT, 138, 1, 1e5, "Hz", "GTO switching frequency of the PWM option (paper section 2.2: 69 to 207 Hz)") \
     /* Initial conditions (the states' starts are calculated from these) */ \
@@ -75,11 +80,14 @@
     X(T_REAL, e_dc, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy drawn from the DC link, integral of v_dc*i_dc (negative net = regenerated)") \
     X(T_REAL, e_mech, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Mechanical energy delivered at the shaft, integral of torque*omega_m (negative when braking)") \
     X(T_REAL, e_loss_armature, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy dissipated in the armature circuit, integral of (Rq+R2)*i_a^2") \
-    X(T_REAL, e_field, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy delivered by the excitation source, integral of v_f*i_f (separate ideal source, not drawn from the DC link: docs/design.md, decision 13)") \
+    X(T_REAL, e_field, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy delivered to the excitation circuit, integral of v_f*i_f (from the ideal source, docs/design.md, decision 13, or with field_from_dc_link from the field converter)") \
     X(T_REAL, e_loss_field, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy dissipated in the excitation circuit, integral of Rf*i_f^2") \
+    X(T_REAL, e_dc_field, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy the field converter drew from the DC link, integral of v_dc*i_dc_field (part of e_dc; 0 with the ideal source)") \
+    X(T_REAL, e_loss_field_converter, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy dissipated in the field converter (field_from_dc_link): e_dc_field = e_field + e_loss_field_converter") \
     /* Algebraic outputs */ \
     X(T_REAL, torque, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "N.m", "Electromagnetic torque of the group, 2*Kt*phi*i_a (two motors in series carry the same current)") \
-    X(T_REAL, i_dc, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", "Current drawn from the DC link: duty*i_a motoring, -(1-duty)*i_a braking (docs/design.md, decision 11); the switched current with pwm") \
+    X(T_REAL, i_dc, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", "Current drawn from the DC link: the chopper's duty*i_a motoring, -(1-duty)*i_a braking (docs/design.md, decision 11; the switched current with pwm), plus i_dc_field") \
+    X(T_REAL, i_dc_field, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", "Part of i_dc drawn by the field converter (field_from_dc_link; 0 with the ideal source)") \
     X(T_REAL, phi, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "Wb", "Magnetic flux per motor, Eq 13 with saturation and armature reaction; sign of i_f") \
     X(T_REAL, e_b, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "V", "Induced voltage of the group, 2*Ke*phi*omega_m (negative when braking)") \
     X(T_REAL, duty, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, 0, 1, "1", "GTO duty cycle (averaged command; with pwm the carrier compares with it)") \
@@ -87,13 +95,13 @@
     X(T_REAL, torque_max_motoring, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, 0, INF, "N.m", "Steady-state motoring torque limit: 2*Kt*phi*i with i = iref (or the cap of i_a_ref) at full field (constant torque), the field weakened so that e_b = e_b_ref (field weakening), and i limited by (v_dc - e_b)/(Rq+R2) once the field is at if_min") \
     X(T_REAL, torque_max_braking, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, 0, INF, "N.m", "Steady-state electric braking torque limit (magnitude): i = iqm, the field weakened at high speed, and i <= |e_b|/(Rq+R2) at low speed (chopper short-circuit, electric braking fades towards standstill)") \
     X(T_REAL, i_a_ref, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, 0, INF, "A", "Armature current reference: |torque_ref|/(2*Kt*|phi|) limited to iqm when braking, and when motoring to iref, or in field weakening to the current of maximum torque k_eb*v_dc/(2*(Rq+R2)) if that is lower (291 A with Table 1); 0 while the current is brought down for a field reversal") \
-    X(T_REAL, i_f_ref, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", "Field current reference from the field-weakening PI, in [if_min, if_max], with the sign of the field direction") \
+    X(T_REAL, i_f_ref, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", "Field current reference from the field-weakening PI, in [if_min, if_max] and below the open-circuit voltage limit (k_emf_open), with the sign of the field direction") \
     X(T_REAL, e_b_ref, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, 0, INF, "V", "Induced-voltage reference (magnitude), see k_eb") \
     X(T_REAL, v_a, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "V", "Chopper output voltage across the armature and TMI filter: duty*v_dc motoring, -(1-duty)*v_dc braking (averaged), or the switched value with pwm") \
     X(T_REAL, v_f, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "V", "Excitation source voltage, in [-uf, uf]") \
     X(T_REAL, p_dc, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Power drawn from the DC link, v_dc*i_dc") \
     X(T_REAL, p_mech, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Shaft power, torque*omega_m") \
-    X(T_REAL, w_armature, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "J", "Magnetic energy stored in the armature circuit, (Lq+L2)*i_a^2/2 (for the energy audit: e_dc = (Ke/Kt)*e_mech + e_loss_armature + change of w_armature)") \
+    X(T_REAL, w_armature, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "J", "Magnetic energy stored in the armature circuit, (Lq+L2)*i_a^2/2 (for the energy audit: e_dc - e_dc_field = (Ke/Kt)*e_mech + e_loss_armature + change of w_armature)") \
     X(T_REAL, w_field, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "J", "Magnetic energy stored in the excitation circuit, Lf*i_f^2/2 (e_field = e_loss_field + change of w_field)") \
     X(T_BOOLEAN, braking, C_OUTPUT, V_DISCRETE, I_CALCULATED, 0, 0, 1, "", "Braking configuration: field reversed (negative), the armature current returns through the diodes to the DC link") \
     X(T_INTEGER, reversal_phase, C_OUTPUT, V_DISCRETE, I_CALCULATED, 0, 0, 2, "", "Field reversal sequence: 0 running (current controlled), 1 armature current being brought to zero, 2 field being reversed (chopper blocked)") \
@@ -110,7 +118,9 @@
     X(T_REAL, der_e_mech, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_mech") \
     X(T_REAL, der_e_loss_armature, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_loss_armature") \
     X(T_REAL, der_e_field, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_field") \
-    X(T_REAL, der_e_loss_field, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_loss_field")
+    X(T_REAL, der_e_loss_field, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_loss_field") \
+    X(T_REAL, der_e_dc_field, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_dc_field") \
+    X(T_REAL, der_e_loss_field_converter, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_loss_field_converter")
 
 /* Outputs computed from the states alone (no direct feedthrough), see model.h: the
  * torque and the flux depend on i_f and i_a only, so a master may take the torque
@@ -129,7 +139,9 @@
     S(e_mech, der_e_mech) \
     S(e_loss_armature, der_e_loss_armature) \
     S(e_field, der_e_field) \
-    S(e_loss_field, der_e_loss_field)
+    S(e_loss_field, der_e_loss_field) \
+    S(e_dc_field, der_e_dc_field) \
+    S(e_loss_field_converter, der_e_loss_field_converter)
 
 /* Initial conditions from parameters (model.h): the currents, and the PI integrators
  * at the values that hold those currents steady (their errors zero): the armature
@@ -146,6 +158,7 @@ typedef struct {
     int field_dir;  /* +1 motoring field, -1 reversed (braking) field: what the excitation is driven to */
     int target_dir; /* direction asked for by torque_ref, with the deadband hysteresis */
     int phase;      /* REVERSAL_RUNNING, REVERSAL_ZEROING, REVERSAL_FIELD */
+    double t_request; /* time the request passed the deadband to the other side (NaN: none pending) */
     int gate;         /* GTO on (pwm) */
     double duty_held; /* duty command sampled at the last carrier valley (pwm) */
     double t_sample;  /* time of the next carrier valley, where the duty is sampled (pwm) */
@@ -155,6 +168,7 @@ typedef struct {
      * in every solver stage. limits_v_dc/limits_omega_m: the inputs they belong to
      * (NaN after model_init: none yet). */
     double limits_v_dc, limits_omega_m;
+    double field_limit;            /* field_limit(): highest field current reference */
     double current_cap_motoring;   /* current_cap(+1); braking: iqm */
     double torque_max_motoring;    /* torque_limit(+1) */
     double torque_max_braking;     /* torque_limit(-1) */

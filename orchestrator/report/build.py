@@ -104,9 +104,11 @@ ENERGY_SECTIONS = (
         ("energy_drive_friction_J", "drive friction"),
         ("energy_gear_losses_J", "gear losses"),
     )),
-    ("Excitation (fed by its own source, not the line)", (
-        ("energy_excitation_source_J", "from the excitation source"),
+    ("Excitation (all groups; from the line only where the field converter is on the DC link)", (
+        ("energy_excitation_source_J", "delivered to the excitation circuits"),
         ("energy_excitation_losses_J", "excitation winding losses"),
+        ("energy_field_from_dc_link_J", "drawn from the DC link by the field converters"),
+        ("energy_field_converter_losses_J", "field converter losses"),
     )),
     ("Balance", (
         ("energy_balance_residual_J", "residual of the whole balance"),

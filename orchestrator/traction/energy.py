@@ -18,7 +18,10 @@ def energy_summary(df: pd.DataFrame, found: dict[str, list[str]], params: dict[s
         e_line (net, PowerSupply) = d(capacitor and line-inductor energy)
             + line/charging losses + braking resistor
             + sum over motor groups [armature losses + d(armature magnetic energy)
-                                     + (Ke/Kt) * mechanical energy at the shafts]
+                                     + (Ke/Kt) * mechanical energy at the shafts
+                                     + field: excitation losses + d(field magnetic
+                                       energy) + field converter losses, for the groups
+                                       whose field converter is fed from the DC link]
         mechanical energy at the shafts (VehicleDynamics) = d(kinetic energy)
             + running resistance work (rolling, aero, curve: Eq 6, 7, 9)
             + gradient work (potential energy) + mechanical brake + wheel-rail creep
@@ -26,9 +29,11 @@ def energy_summary(df: pd.DataFrame, found: dict[str, list[str]], params: dict[s
 
     The factor Ke/Kt (docs/design.md, decision 10: 142.85/144) is the 0.8 % by which the
     motors' mechanical power 2*Kt*phi*i_a*omega exceeds the electrical power
-    2*Ke*phi*omega*i_a they convert. The excitation is fed by its own ideal source
-    (docs/design.md, decision 13): its energy is reported, not drawn from the line. The residual is
-    what is left over; relative to the net line energy.
+    2*Ke*phi*omega*i_a they convert. A group's excitation is either an ideal source
+    (docs/design.md, decision 13; its energy is reported, not drawn from the line) or,
+    with ``field_from_dc_link``, a converter fed from the DC link (docs/design.md,
+    decision (new): field converter on the DC link), whose energy is part of the line
+    energy. The residual is what is left over; relative to the net line energy.
     """
     params = params or {}
     t = df.index.to_numpy()
@@ -42,9 +47,13 @@ def energy_summary(df: pd.DataFrame, found: dict[str, list[str]], params: dict[s
                 return change(y)
         return None
 
-    def motor_sum(var):
-        vals = [d(m, var) for m in motors]
-        return sum(vals) if motors and None not in vals else None
+    def motor_sum(var, groups=None):
+        groups = motors if groups is None else groups
+        vals = [d(m, var) for m in groups]
+        return sum(vals) if None not in vals else None
+
+    # groups whose field converter draws from the DC link (a parameter of MotorGroup)
+    dc_fed = [m for m in motors if params.get(f"{m}.field_from_dc_link", 0.0)]
 
     e_line, e_regen = d(sup, "e_line"), d(sup, "e_regen")
     out: dict[str, Any] = {
@@ -61,6 +70,10 @@ def energy_summary(df: pd.DataFrame, found: dict[str, list[str]], params: dict[s
         "energy_motor_shafts_J": motor_sum("e_mech"),
         "energy_excitation_source_J": motor_sum("e_field"),
         "energy_excitation_losses_J": motor_sum("e_loss_field"),
+        "energy_field_from_dc_link_J": motor_sum("e_dc_field", dc_fed),
+        "energy_field_losses_dc_fed_J": motor_sum("e_loss_field", dc_fed),
+        "energy_field_magnetic_change_dc_fed_J": motor_sum("w_field", dc_fed),
+        "energy_field_converter_losses_J": motor_sum("e_loss_field_converter", dc_fed),
         "energy_at_motor_shafts_vehicle_J": d(veh, "e_motor_in"),
         "energy_kinetic_change_J": d(veh, "e_kinetic", "kinetic_energy"),
         "energy_running_resistance_J": d(veh, "e_resistance"),
@@ -75,6 +88,7 @@ def energy_summary(df: pd.DataFrame, found: dict[str, list[str]], params: dict[s
         if f_brake is not None and v is not None:
             out["energy_mechanical_brake_J"] = integrate(t, f_brake * np.abs(v))
     loss_keys = ["energy_line_losses_J", "energy_brake_resistor_J", "energy_armature_losses_J",
+                 "energy_field_losses_dc_fed_J", "energy_field_converter_losses_J",
                  "energy_wheel_rail_creep_J", "energy_drive_friction_J", "energy_gear_losses_J"]
     known_losses = [out[k] for k in loss_keys if out[k] is not None]
     out["energy_losses_J"] = sum(known_losses) if known_losses else None
@@ -85,7 +99,9 @@ def energy_summary(df: pd.DataFrame, found: dict[str, list[str]], params: dict[s
                  "energy_mechanical_brake_J", "energy_wheel_rail_creep_J", "energy_drive_friction_J",
                  "energy_gear_losses_J"]
     elec_keys = ["energy_capacitor_change_J", "energy_line_inductor_change_J", "energy_line_losses_J",
-                 "energy_brake_resistor_J", "energy_armature_losses_J", "energy_armature_magnetic_change_J"]
+                 "energy_brake_resistor_J", "energy_armature_losses_J", "energy_armature_magnetic_change_J",
+                 "energy_field_losses_dc_fed_J", "energy_field_magnetic_change_dc_fed_J",
+                 "energy_field_converter_losses_J"]
     missing = [k for k in mech_keys + elec_keys if out[k] is None]
     if e_line is None or not motors or missing:
         out["energy_balance_residual_J"] = None
