@@ -157,7 +157,8 @@ def test_twin_alone_agrees_with_c_fmu(twin_fmu, case):
         assert res["f_aero"][0] == pytest.approx(aero, rel=1e-12)
         assert res["f_grad"][0] == pytest.approx(grad, rel=1e-12, abs=1e-9)
         assert res["f_curve"][0] == pytest.approx(curve, rel=1e-12, abs=1e-9)
-        assert res["f_traction"][0] == pytest.approx((sv["torque_1"] + sv["torque_2"]) * NG * 0.98 / R0, rel=1e-12)
+        eta = 0.98 if sv.get("dynamics_option") == 1 else 1.0   # gear efficiency in the rigid option only
+        assert res["f_traction"][0] == pytest.approx((sv["torque_1"] + sv["torque_2"]) * NG * eta / R0, rel=1e-12)
     # the vehicle moved: a non-trivial run
     assert abs(ref["v"][-1] - sv["v_start"]) > 0.1
     worst = {}

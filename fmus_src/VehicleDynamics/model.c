@@ -77,6 +77,9 @@ static void update_track_forces(ModelData *m) {
     ModelInternal *s = &m->in;
     if (m->gradient != s->gradient_in) {
         s->gradient_in = m->gradient;
+        /* Eq 8 writes m_dyn; we use m_stc (docs/design.md, decision 5): gravity pulls on
+         * the mass the vehicle has, m_stc. m_dyn of Eq 3 adds the rotating parts'
+         * inertia referred to the rim, which resists acceleration but weighs nothing. */
         s->f_grad = m->m_stc * m->g * sin(atan(m->gradient / 1000.0));
     }
     if (m->curve_radius != s->curve_radius_in) {
@@ -117,7 +120,11 @@ void model_calculate(ModelData *m) {
     f_res = f_roll + f_aero + f_grad + f_curve;
     f_brake = m->f_brake * s;
 
-    m->f_traction = Te * m->ng * m->eta / m->r0;                      /* Eq 14, total Te */
+    /* Eq 14, total Te. The gear efficiency eta enters the rigid option only (with its
+     * gear losses, Eq 1/3/14 literally); the two-DOF dynamics follow Eq 10 as printed,
+     * without eta, so their traction force at the rim is Te*ng/r0 (docs/design.md,
+     * decision (new): gear efficiency). */
+    m->f_traction = Te * m->ng * (m->dynamics_option == 1 ? m->eta : 1.0) / m->r0;
 
     if (m->dynamics_option == 1) {
         /* Rigid: Eq 1 with m_dyn of Eq 3 at slip 0. The contact transmits what the

@@ -34,7 +34,7 @@
     X(T_INTEGER, n, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_N, 1, 100, "", "Number of wheelsets per bogie (Table 1)") \
     X(T_INTEGER, m, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_M, 1, 100, "", "Number of bogies (Table 1)") \
     X(T_INTEGER, l, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_L, 1, 100, "", "Number of traction sets (motors, motored wheelsets), at most n*m (Table 1)") \
-    X(T_REAL, eta, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_ETA, 1e-3, 1, "1", "Gear efficiency (Table 1); enters Eq 14 (f_traction) and Eq 3 (m_dyn, rigid option)") \
+    X(T_REAL, eta, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_ETA, 1e-3, 1, "1", "Gear efficiency (Table 1); used in the rigid option only, in Eq 14 (f_traction, with the gear losses) and Eq 3 (m_dyn); the two-DOF dynamics follow Eq 10 as printed, without it (docs/design.md, decision (new): gear efficiency)") \
     X(T_REAL, ng, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_NG, 1e-3, INF, "1", "Gear reduction ratio, omega_m = ng*omega_w (Table 1)") \
     X(T_REAL, g, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_G, 0, INF, "m/s2", "Gravitational acceleration (Table 1)") \
     X(T_REAL, mr, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_MR, 0, INF, "kg", "Traction motor mass, also the rotor mass of Jm (Table 1; 'mmotor' of Eq 4)") \
@@ -117,7 +117,7 @@
     X(T_REAL, f_aero, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "N", "Aerodynamic drag k2*V*|V| (Eq 7)") \
     X(T_REAL, f_grad, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "N", "Gradient force m_stc*g*sin(atan(gradient/1000)) (Eq 8, decision 5)") \
     X(T_REAL, f_curve, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "N", "Curve resistance Cr1/(R - Cr2)*m_stc*g/1000, opposing the motion (Eq 9, decision 6)") \
-    X(T_REAL, f_traction, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "N", "Tractive force of the motor torque at the rim, Te*ng*eta/r0 (Eq 14 for the total torque Te)") \
+    X(T_REAL, f_traction, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "N", "Tractive force of the motor torque at the rim (Eq 14 for the total torque Te): Te*ng/r0 in the two-DOF dynamics (no gear losses, Eq 10), Te*ng*eta/r0 in the rigid option") \
     X(T_REAL, f_brake_applied, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "N", "Mechanical brake force acting on the vehicle, f_brake*tanh(V/v_stiction), positive against forward motion") \
     X(T_REAL, torque_total, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "N.m", "Total motor torque Te = torque_1 + torque_2") \
     X(T_REAL, p_motor, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Mechanical motor power Te*omega_m") \

@@ -136,7 +136,7 @@ OUTPUTS = [
     ("f_aero", "N", "Aerodynamic drag k2*V*|V| (Eq 7)"),
     ("f_grad", "N", "Gradient force m_stc*g*sin(atan(gradient/1000)) (Eq 8)"),
     ("f_curve", "N", "Curve resistance Cr1/(R - Cr2)*m_stc*g/1000 (Eq 9)"),
-    ("f_traction", "N", "Te*ng*eta/r0 (Eq 14)"),
+    ("f_traction", "N", "Te*ng/r0 (two DOF) or Te*ng*eta/r0 (rigid, Eq 14)"),
     ("f_brake_applied", "N", "f_brake*tanh(V/v_stiction)"),
     ("torque_total", "N.m", "Te = torque_1 + torque_2"),
     ("p_motor", "W", "Te*omega_m"),
@@ -310,7 +310,9 @@ class VehicleDynamics(Fmi2Slave):
         self.f_adhesion = f_a
         self.f_resistance = f_res
         self.f_roll, self.f_aero, self.f_grad, self.f_curve = f_roll, f_aero, f_grad, f_curve
-        self.f_traction = Te * self.ng * self.eta / self.r0
+        # Eq 14 with the gear efficiency in the rigid option only (docs/design.md,
+        # decision (new): gear efficiency)
+        self.f_traction = Te * self.ng * (self.eta if self.dynamics_option == 1 else 1.0) / self.r0
         self.f_brake_applied = f_brake
         self.torque_total = Te
         self.p_motor = Te * omega_m
