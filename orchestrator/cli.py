@@ -134,7 +134,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
 
 
 def _add_scenario_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", help="built-in scenario name (paper1, realistic1, paper2), or path to a "
+    p.add_argument("scenario", help="built-in scenario name (paper1, realistic1, paper2, realistic2), or path to a "
                                     "scenario JSON or an .ssp")
     p.add_argument("--set", action="append", default=[], metavar="COMPONENT.NAME=VALUE",
                    help="override a parameter or start value (repeatable); VALUE is parsed as JSON")

@@ -181,11 +181,16 @@ def test_set_override_reaches_the_fmu(tmp_path):
 
 # -- the realistic run --------------------------------------------------------------------------
 
-def test_realistic_run_regenerates(tmp_path):
+@pytest.fixture(scope="module")
+def realistic1(tmp_path_factory):
+    return orchestrator.run("realistic1", out_dir=tmp_path_factory.mktemp("realistic1"), plots=False)
+
+
+def test_realistic_run_regenerates(realistic1):
     """docs/design.md#scenarios: Rq = 0.1128 Ohm, per-unit adhesion, up to 72 km/h and back,
     with regenerated energy returned to the line. The controller runs profile
     tracking with super-twisting slip protection (control_mode 2)."""
-    r = orchestrator.run("realistic1", out_dir=tmp_path / "realistic1", plots=False)
+    r = realistic1
     assert r.complete, r.error
     s = r.summary
     assert s["top_speed_m_s"] == pytest.approx(20.0, abs=0.5)  # 72 km/h of docs/design.md#scenarios
@@ -196,3 +201,84 @@ def test_realistic_run_regenerates(tmp_path):
     lam_star = (math.log(0.4048 * 201.48) - math.log(7.51)) / 201.48
     slip = r.data["vehicle.slip"].to_numpy()[r.data["vehicle.v"].to_numpy() > 1.0]
     assert np.max(np.abs(slip)) < lam_star
+
+
+# ---- drive realism (issue 10) ------------------------------------------------------
+#: Table 1 / MotorGroup defaults: Eq 13 coefficients, current caps, field_return_fraction
+A_SAT, B_SAT = 2.6, 0.08563
+IREF, IQM, FIELD_RETURN = 460.0, 500.0, 0.8
+#: the 20 Hz current loop lags a rising limit by about 8 ms: 5 % of the cap
+LAG_MARGIN = 0.05
+
+
+def saturation(i_f):
+    """Eq 13's saturation term a*(1 - exp(-b*|i_f|))."""
+    return A_SAT * (1.0 - np.exp(-B_SAT * np.abs(i_f)))
+
+
+def current_the_field_allows(data, motor):
+    """The armature current the field present allows: the cap (iqm braking, iref
+    motoring) times sat(i_f)/(field_return_fraction*sat(i_f_ref)), at most the cap;
+    zero while the field has the wrong sign (docs/design.md, decision (new): current
+    re-established with the field)."""
+    i_f, i_f_ref = data[f"{motor}.i_f"].to_numpy(), data[f"{motor}.i_f_ref"].to_numpy()
+    cap = np.where(data[f"{motor}.braking"].to_numpy() > 0.5, IQM, IREF)
+    same_sign = np.sign(i_f) == np.sign(i_f_ref)
+    ratio = np.where(same_sign, saturation(i_f) / (FIELD_RETURN * saturation(i_f_ref)), 0.0)
+    return cap * np.minimum(1.0, ratio), cap
+
+
+@pytest.mark.parametrize("name", ["paper1", "realistic1"])
+def test_armature_current_comes_back_only_with_the_field(request, name):
+    """Before the fix the current jumped to the cap right after each field reversal
+    with almost no flux (paper1: 278 A at phi = 0.0037 Wb; realistic1: 460 A at
+    0.0022 Wb). Now |i_a| never exceeds what the field present allows (plus the
+    loop's lag), and the peaks in summary.json are operating points with the field
+    established in the direction asked for and carrying the current."""
+    r = request.getfixturevalue(name)
+    d = r.data
+    for m in ("motor_1", "motor_2"):
+        allowed, cap = current_the_field_allows(d, m)
+        over = np.abs(d[f"{m}.i_a"].to_numpy()) - (allowed + LAG_MARGIN * cap)
+        assert np.max(over) <= 0.0, (m, d.index[np.argmax(over)])
+    peak_a = max(("motor_1", "motor_2"), key=lambda m: d[f"{m}.i_a"].abs().max())
+    k = int(np.argmax(d[f"{peak_a}.i_a"].abs().to_numpy()))
+    assert d[f"{peak_a}.i_a"].abs().iloc[k] == pytest.approx(r.summary["peak_armature_current_A"])
+    k_line = int(np.argmax(d["supply.i_line"].abs().to_numpy()))
+    assert d["supply.i_line"].abs().iloc[k_line] == pytest.approx(r.summary["peak_line_current_A"])
+    for m in ("motor_1", "motor_2"):
+        allowed, cap = current_the_field_allows(d, m)
+        for row in (k, k_line):
+            # at the peaks the field has the direction asked for and carries the current
+            assert np.sign(d[f"{m}.i_f"].iloc[row]) == np.sign(d[f"{m}.i_f_ref"].iloc[row])
+            assert abs(d[f"{m}.i_a"].iloc[row]) <= allowed[row] + LAG_MARGIN * cap[row], (m, d.index[row])
+
+
+def test_realistic1_has_no_torque_dropouts(realistic1):
+    """Before the fix realistic1 lost its armature current at duty 1 for 0.2-0.6 s at
+    50.2 s and 147.0 s (the flux jumped as the armature reaction vanished, e_b > v_dc).
+    With the voltage margin of the field weakening no interval longer than 0.1 s has
+    i_a_ref above 100 A while |i_a| stays below 10 A."""
+    d = realistic1.data
+    t = d.index.to_numpy()
+    for m in ("motor_1", "motor_2"):
+        lost = (d[f"{m}.i_a_ref"].to_numpy() > 100.0) & (d[f"{m}.i_a"].abs().to_numpy() < 10.0)
+        edges = np.diff(np.concatenate([[0], lost.astype(int), [0]]))
+        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+        longest = max((t[e] - t[s] for s, e in zip(starts, ends)), default=0.0)
+        assert longest <= 0.1, (m, longest)
+
+
+def test_realistic1_line_energy_includes_the_field(realistic1):
+    """realistic1 feeds the fields from the DC link: the line energy pays for them.
+    e_line = stored-energy changes + line losses + armature terms + (Ke/Kt) e_mech
+    + excitation losses + field magnetic change + field converter losses, to 0.1 %;
+    and what the converters drew equals the field terms (their own balance)."""
+    s = realistic1.summary
+    field_terms = (s["energy_field_losses_dc_fed_J"] + s["energy_field_magnetic_change_dc_fed_J"]
+                   + s["energy_field_converter_losses_J"])
+    assert s["energy_field_from_dc_link_J"] == pytest.approx(field_terms, rel=1e-4)
+    assert s["energy_field_from_dc_link_J"] > 0.01 * s["energy_from_line_J"]       # about 2 %
+    assert s["energy_field_converter_losses_J"] == pytest.approx(
+        (1 / 0.95 - 1) * s["energy_excitation_source_J"], rel=0.05)                # eta = 0.95, mostly feeding
+    assert abs(s["energy_balance_residual_relative"]) < 1e-3

@@ -21,6 +21,8 @@
  * is kept <= 0, and the acceleration PI sees the reduced torque (anti-windup). */
 #include "model.h"
 
+#define POWER_LIMIT_OMEGA_MIN 1.0 /* rad/s: speed floor of the power limit power_max/omega_m */
+
 static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 static double sgn(double x) { return (x > 0) - (x < 0); }
 
@@ -122,7 +124,13 @@ static void profile_tracking(ModelData *m, int slip_guard) {
 }
 
 static void slip_control(ModelData *m) {
-    const double t_lim = 2.0 * m->slip_torque_limit; /* on the total torque Te */
+    /* Per-group limit: the optional slip_torque_limit, what the motor group can give
+     * now (torque_max, when connected) and the rated power at this motor speed
+     * (power_max / omega_m, omega_m = ng*omega_w); on the total torque Te. */
+    const double omega_m = fabs(m->ng * m->omega_w);
+    const double t_group = fmin(fmin(m->slip_torque_limit, m->torque_max),
+                                m->power_max / fmax(omega_m, POWER_LIMIT_OMEGA_MIN));
+    const double t_lim = 2.0 * t_group;
     double d_int;
     /* Eq 19: proportional part now, integral part in the state int_st. */
     const double te = st_torque(m, &d_int);

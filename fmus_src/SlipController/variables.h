@@ -55,7 +55,8 @@
     X(T_REAL, gamma2, C_PARAMETER, V_FIXED, I_EXACT, 80, 0, INF, "1", "Super-twisting integral gain gamma2 > 0 (Eq 19, Table 1; SI numbers)") \
     X(T_REAL, alpha, C_PARAMETER, V_FIXED, I_EXACT, 0.6, 0.5, 1, "1", "Exponent of the proportional term, 0.5 <= alpha < 1 (Eq 19, Table 1)") \
     X(T_REAL, beta, C_PARAMETER, V_FIXED, I_EXACT, 0.2, 0, 1, "1", "Exponent of the integral term; Eq 19 requires 1 - 2*alpha + beta = 0 (checked when initialization ends) (Table 1)") \
-    X(T_REAL, slip_torque_limit, C_PARAMETER, V_FIXED, I_EXACT, NO_LIMIT, 0, INF, "N.m", "Optional limit of the per-group torque in control_mode 1, with conditional-integration anti-windup; 1e12 = unsaturated, as the paper (decision 15)") \
+    X(T_REAL, slip_torque_limit, C_PARAMETER, V_FIXED, I_EXACT, NO_LIMIT, 0, INF, "N.m", "Optional limit of the per-group torque in control_mode 1, with conditional-integration anti-windup; 1e12 = unsaturated, as the paper (decision 15). The torque_max input (when connected) and power_max limit it too") \
+    X(T_REAL, power_max, C_PARAMETER, V_FIXED, I_EXACT, NO_LIMIT, 0, INF, "W", "Rated power of one motor group in control_mode 1: the Eq 19 torque is limited to power_max/omega_m per group (omega_m = ng*omega_w, floor 1 rad/s), with the same anti-windup; 1e12 = no limit (paper2). realistic2: 150 kW, two 75 kW motors") \
     /* ---- profile tracking (control_mode 0), gains of decision 14 ---- */ \
     X(T_REAL, kp_v, C_PARAMETER, V_FIXED, I_EXACT, 1.0, 0, INF, "1/s", "Speed-error gain of the acceleration reference, a_ref = slope + kp_v*(v_ref - v): speed loop crossover 1 rad/s (0.16 Hz), six times inside the 1 Hz acceleration loop") \
     X(T_REAL, tau_ref, C_PARAMETER, V_FIXED, I_EXACT, 0.2, 1e-4, INF, "s", "Time constant of the filter whose output derivative is the speed profile's slope, (v_ref - v_ref_filtered)/tau_ref") \

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from .columns import RAIL_CONDITIONS, roles
+from .drive_limits import ZONES, DriveParameters, motoring_limit, zone_boundaries
 
 log = logging.getLogger(__name__)
 
@@ -145,83 +146,57 @@ class _Figures:
         self.time_plot(ax, [(f"{m}.phi", f"{m} φ") for m in self.motors], "flux [Wb]")
     fig11.needs = ("{motor}.phi",)
 
-    def _torque_max_column(self, m: str) -> str:
-        """The motoring torque limit if the motor FMU gives it, else torque_max."""
-        c = f"{m}.torque_max_motoring"
-        return c if c in self.df.columns else f"{m}.torque_max"
-
-    def _max_torque_vs_speed(self):
-        """(speed bins, total available motoring torque): median per 1 % speed bin."""
+    def _static_limit(self):
+        """(vehicle speeds, total motoring torque limit of the groups, zones, v_dc) from
+        the MotorGroups' static limit (:mod:`.drive_limits`, the FMU's equations) at the
+        run's median DC-link voltage, over the speeds of the run."""
+        ng, r0 = (self.param(self.veh, k, TABLE1[k]) for k in ("ng", "r0"))
         v = self.col(f"{self.veh}.v")
-        tmax = sum(self.col(self._torque_max_column(m)) for m in self.motors)
-        top = float(np.max(v)) if len(v) else 0.0
-        if top <= 0:
-            return np.array([]), np.array([])
-        edges = np.linspace(0.0, top, 101)
-        idx = np.clip(np.digitize(v, edges) - 1, 0, 99)
-        centres, values = [], []
-        for b in range(100):
-            sel = idx == b
-            if sel.any():
-                centres.append(0.5 * (edges[b] + edges[b + 1]))
-                values.append(float(np.median(tmax[sel])))
-        return np.array(centres), np.array(values)
+        v_dc = float(np.median(self.col(f"{self.sup}.v_dc"))) if self.has(f"{self.sup}.v_dc") else 750.0
+        top = max(float(np.max(v)) * 1.05 if len(v) else 0.0, 1.0)
+        speeds = np.linspace(top / 400, top, 400)
+        groups = [DriveParameters.of(self.params, m) for m in self.motors]
+        per_group = [[motoring_limit(p, s * ng / r0, v_dc) for s in speeds] for p in groups]
+        total = np.sum([[lim.torque for lim in limits] for limits in per_group], axis=0)
+        return speeds, total, zone_boundaries(speeds, per_group[0]), v_dc
 
-    def _zones(self, v, f_max):
-        """Speeds ending the constant-torque and the field-weakening zones."""
-        moving = v > 0.05
-        if not moving.any():
-            return None, None
-        vm, fm = v[moving], f_max[moving]
-        o = np.argsort(vm)
-        vm, fm = vm[o], fm[o]
-        top = np.max(fm)
-        below = np.flatnonzero(fm < 0.98 * top)
-        v1 = float(vm[below[0]]) if below.size else None
-        if v1 is None:
-            return None, None
-        power = fm * vm
-        after = vm >= v1
-        p_top = np.max(power[after])
-        drop = np.flatnonzero(after & (power < 0.9 * p_top) & (vm > vm[after][np.argmax(power[after])]))
-        v2 = float(vm[drop[0]]) if drop.size else None
-        return v1, v2
+    def _shade_zones(self, ax, zones):
+        colours = dict(zip(ZONES, ("tab:green", "tab:blue", "tab:orange", "tab:red")))
+        for zone, v_from, v_to in zones:
+            ax.axvspan(v_from, v_to, color=colours[zone], alpha=0.08, label=f"{zone} ({v_from:.1f}-{v_to:.1f} m/s)")
 
-    def _shade_zones(self, ax, v1, v2, vmax):
-        if v1 is None:
-            return
-        ax.axvspan(0, v1, color="tab:green", alpha=0.08, label="constant torque")
-        ax.axvspan(v1, v2 if v2 else vmax, color="tab:orange", alpha=0.08, label="field weakening")
-        if v2:
-            ax.axvspan(v2, vmax, color="tab:red", alpha=0.08, label="speed limit")
+    def _gear_efficiency(self) -> float:
+        """eta where the vehicle model uses it (rigid option only, docs/design.md,
+        decision (new): gear efficiency), else 1."""
+        rigid = self.params.get(f"{self.veh}.dynamics_option", 0.0) == 1
+        return self.param(self.veh, "eta", TABLE1["eta"]) if rigid else 1.0
 
     def fig12(self, ax):
         ax.set_title("Fig 12: traction force curve")
-        r0, ng, eta = (self.param(self.veh, k, TABLE1[k]) for k in ("r0", "ng", "eta"))
-        vb, tmax = self._max_torque_vs_speed()
-        f_max = tmax * ng * eta / r0  # Eq 14 with the total group torque
-        v1, v2 = self._zones(vb, f_max)
-        self._shade_zones(ax, v1, v2, float(np.max(vb)) if len(vb) else 1.0)
-        ax.plot(vb, f_max * 1e-3, label="available traction force (motoring limit)", color="k")
+        r0, ng = (self.param(self.veh, k, TABLE1[k]) for k in ("r0", "ng"))
+        speeds, tmax, zones, v_dc = self._static_limit()
+        f_max = tmax * ng * self._gear_efficiency() / r0  # Eq 14 with the total group torque
+        self._shade_zones(ax, zones)
+        ax.plot(speeds, f_max * 1e-3, color="k",
+                label=f"available traction force (static motoring limit at v_dc = {v_dc:.0f} V)")
         ax.plot(self.col(f"{self.veh}.v"), self.col(f"{self.veh}.f_traction") * 1e-3, ".", ms=1.5,
                 label="operating points F_τ")
         ax.set_xlabel("vehicle speed [m/s]")
         ax.set_ylabel("traction force [kN]")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best")
-    fig12.needs = ("{veh}.v", "{veh}.f_traction", "{motor}.torque_max")
+        ax.legend(loc="best", fontsize=8)
+    fig12.needs = ("{veh}.v", "{veh}.f_traction", "{motor}.i_a")
 
     def fig13(self, ax):
         ax.set_title("Fig 13: total maximum traction torque vs vehicle speed")
-        vb, tmax = self._max_torque_vs_speed()
-        v1, v2 = self._zones(vb, tmax)
-        self._shade_zones(ax, v1, v2, float(np.max(vb)) if len(vb) else 1.0)
-        ax.plot(vb, tmax, color="k", label="total motoring torque limit of the motor groups")
+        speeds, tmax, zones, v_dc = self._static_limit()
+        self._shade_zones(ax, zones)
+        ax.plot(speeds, tmax, color="k", label=f"static motoring torque limit of the motor groups (v_dc = {v_dc:.0f} V)")
         ax.set_xlabel("vehicle speed [m/s]")
         ax.set_ylabel("torque [N·m]")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best")
-    fig13.needs = ("{veh}.v", "{motor}.torque_max")
+        ax.legend(loc="best", fontsize=8)
+    fig13.needs = ("{veh}.v", "{motor}.i_a")
 
     def fig14(self, ax):
         ax.set_title("Fig 14: wheel speed and vehicle speed")
@@ -242,8 +217,8 @@ class _Figures:
     fig15.needs = ("{veh}.mu",)
 
     def fig16(self, ax):
-        ax.set_title("Fig 16: control torque (Eq 19)")
-        self.time_plot(ax, [(f"{self.ctl}.torque_ref", "torque_ref")], "torque [N·m]")
+        ax.set_title("Fig 16: control torque per motor group (half of Eq 19's total Te)")
+        self.time_plot(ax, [(f"{self.ctl}.torque_ref", "torque_ref of each of the two groups")], "torque [N·m]")
         self.mark_rail_conditions(ax)
     fig16.needs = ("{ctl}.torque_ref",)
 
