@@ -219,8 +219,7 @@ def saturation(i_f):
 def current_the_field_allows(data, motor):
     """The armature current the field present allows: the cap (iqm braking, iref
     motoring) times sat(i_f)/(field_return_fraction*sat(i_f_ref)), at most the cap;
-    zero while the field has the wrong sign (docs/design.md, decision (new): current
-    re-established with the field)."""
+    zero while the field has the wrong sign (docs/design.md, decision 20)."""
     i_f, i_f_ref = data[f"{motor}.i_f"].to_numpy(), data[f"{motor}.i_f_ref"].to_numpy()
     cap = np.where(data[f"{motor}.braking"].to_numpy() > 0.5, IQM, IREF)
     same_sign = np.sign(i_f) == np.sign(i_f_ref)

@@ -85,8 +85,7 @@ static double carrier(const ModelData *m) { return carrier_at(m, m->time); }
  * voltage 2*Ke*phi(i_f, 0)*|omega_m| (Eq 13 without armature reaction) is
  * k_emf_open*v_dc; never below if_min. With it, an armature current that falls (and
  * takes its armature reaction with it) cannot leave an induced voltage above the DC
- * link that blocks the chopper (docs/design.md, decision (new): voltage margin of the
- * field weakening). */
+ * link that blocks the chopper (docs/design.md, decision 21). */
 static double field_limit(const ModelData *m) {
     const double if_full = fmin(m->if_max, m->uf / m->Rf);
     const double w = fabs(m->omega_m);
@@ -202,7 +201,7 @@ void model_calculate(ModelData *m) {
      * (after a reversal, or building at power-on) in proportion to the Eq 13
      * saturation flux present over field_return_fraction of the reference's; zero
      * while the current is brought down for (or blocked during) a reversal
-     * (docs/design.md, decision (new): current re-established with the field). */
+     * (docs/design.md, decision 20). */
     field_ratio = dir * m->i_f > 0.0
         ? flux_saturation(m, m->i_f) / (m->field_return_fraction * flux_saturation(m, ifm)) : 0.0;
     i_ref = m->in.phase == REVERSAL_RUNNING ? fmin(i_dem, i_lim * fmin(1.0, field_ratio)) : 0.0;
@@ -308,9 +307,9 @@ void model_calculate(ModelData *m) {
 /* One transition of the field-reversal sequence; returns 1 when something changed. */
 static int reversal_transition(ModelData *m) {
     ModelInternal *s = &m->in;
-    /* Hysteresis in torque and time (docs/design.md, decision (new): reversal
-     * hysteresis): the request must pass torque_deadband to the other side and still
-     * be there reversal_delay later (a time event) before the target direction flips. */
+    /* Hysteresis in torque and time (docs/design.md, decision 22): the request must
+     * pass torque_deadband to the other side and still be there reversal_delay later
+     * (a time event) before the target direction flips. */
     if (s->target_dir * m->torque_ref < -m->torque_deadband + fmin(EVENT_TOL_TORQUE, 0.5 * m->torque_deadband)) {
         if (isnan(s->t_request)) {
             s->t_request = m->time; /* the request changed direction: wait */

@@ -123,7 +123,7 @@ void model_calculate(ModelData *m) {
     /* Eq 14, total Te. The gear efficiency eta enters the rigid option only (with its
      * gear losses, Eq 1/3/14 literally); the two-DOF dynamics follow Eq 10 as printed,
      * without eta, so their traction force at the rim is Te*ng/r0 (docs/design.md,
-     * decision (new): gear efficiency). */
+     * decision 24). */
     m->f_traction = Te * m->ng * (m->dynamics_option == 1 ? m->eta : 1.0) / m->r0;
 
     if (m->dynamics_option == 1) {

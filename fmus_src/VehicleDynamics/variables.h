@@ -34,7 +34,7 @@
     X(T_INTEGER, n, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_N, 1, 100, "", "Number of wheelsets per bogie (Table 1)") \
     X(T_INTEGER, m, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_M, 1, 100, "", "Number of bogies (Table 1)") \
     X(T_INTEGER, l, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_L, 1, 100, "", "Number of traction sets (motors, motored wheelsets), at most n*m (Table 1)") \
-    X(T_REAL, eta, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_ETA, 1e-3, 1, "1", "Gear efficiency (Table 1); used in the rigid option only, in Eq 14 (f_traction, with the gear losses) and Eq 3 (m_dyn); the two-DOF dynamics follow Eq 10 as printed, without it (docs/design.md, decision (new): gear efficiency)") \
+    X(T_REAL, eta, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_ETA, 1e-3, 1, "1", "Gear efficiency (Table 1); used in the rigid option only, in Eq 14 (f_traction, with the gear losses) and Eq 3 (m_dyn); the two-DOF dynamics follow Eq 10 as printed, without it (docs/design.md, decision 24)") \
     X(T_REAL, ng, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_NG, 1e-3, INF, "1", "Gear reduction ratio, omega_m = ng*omega_w (Table 1)") \
     X(T_REAL, g, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_G, 0, INF, "m/s2", "Gravitational acceleration (Table 1)") \
     X(T_REAL, mr, C_PARAMETER, V_FIXED, I_EXACT, VEHICLE_MR, 0, INF, "kg", "Traction motor mass, also the rotor mass of Jm (Table 1; 'mmotor' of Eq 4)") \

@@ -10,7 +10,7 @@ Equations (paper section 1 and 2.2, Table 1; docs/design.md, decisions 8 to 10):
   armature, steady:     v_a = e_b + (Rq+R2)*i_a,  v_a <= v_dc (duty 1)
   field weakening:      e_b <= e_b_ref = k_eb*v_dc - (Rq+R2)*i_a (motoring)
   voltage margin:       2*Ke*phi(i_f, 0)*omega_m <= k_emf_open*v_dc
-                        (docs/design.md, decision (new): voltage margin of the field weakening)
+                        (docs/design.md, decision 21)
 """
 from __future__ import annotations
 

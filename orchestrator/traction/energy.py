@@ -32,8 +32,7 @@ def energy_summary(df: pd.DataFrame, found: dict[str, list[str]], params: dict[s
     2*Ke*phi*omega*i_a they convert. A group's excitation is either an ideal source
     (docs/design.md, decision 13; its energy is reported, not drawn from the line) or,
     with ``field_from_dc_link``, a converter fed from the DC link (docs/design.md,
-    decision (new): field converter on the DC link), whose energy is part of the line
-    energy. The residual is what is left over; relative to the net line energy.
+    decision 23), whose energy is part of the line energy. The residual is what is left over; relative to the net line energy.
     """
     params = params or {}
     t = df.index.to_numpy()

@@ -167,7 +167,7 @@ class _Figures:
 
     def _gear_efficiency(self) -> float:
         """eta where the vehicle model uses it (rigid option only, docs/design.md,
-        decision (new): gear efficiency), else 1."""
+        decision 24), else 1."""
         rigid = self.params.get(f"{self.veh}.dynamics_option", 0.0) == 1
         return self.param(self.veh, "eta", TABLE1["eta"]) if rigid else 1.0
 

@@ -311,7 +311,7 @@ class VehicleDynamics(Fmi2Slave):
         self.f_resistance = f_res
         self.f_roll, self.f_aero, self.f_grad, self.f_curve = f_roll, f_aero, f_grad, f_curve
         # Eq 14 with the gear efficiency in the rigid option only (docs/design.md,
-        # decision (new): gear efficiency)
+        # decision 24)
         self.f_traction = Te * self.ng * (self.eta if self.dynamics_option == 1 else 1.0) / self.r0
         self.f_brake_applied = f_brake
         self.torque_total = Te
