@@ -70,7 +70,9 @@ def test_motorgroup_fmu_gives_the_same_limit(rq, speed, torque):
 
 
 def test_zones_follow_each_other_with_speed():
-    """Table 1: constant torque at 1 m/s, field weakening at 6 m/s."""
+    """Table 1: constant torque at 1 m/s, field weakening at constant power at 6 m/s."""
     p = DriveParameters()
     assert motoring_limit(p, omega(1.0), V_DC).zone == "constant torque"
-    assert motoring_limit(p, omega(6.0), V_DC).zone == "field weakening"
+    assert motoring_limit(p, omega(6.0), V_DC).zone == "field weakening, constant power"
+    # between them the current cap falls from iref to the torque optimum
+    assert motoring_limit(p, omega(2.0), V_DC).zone == "field weakening, current falling"

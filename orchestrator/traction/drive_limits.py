@@ -18,7 +18,8 @@ import math
 from dataclasses import dataclass, fields
 
 #: the zones of the motoring limit, in the order they follow each other with speed
-ZONES = ("constant torque", "full field, current falling", "field weakening", "weakest field")
+ZONES = ("constant torque", "full field, current falling", "field weakening, current falling",
+         "field weakening, constant power", "weakest field")
 
 
 @dataclass(frozen=True)
@@ -113,10 +114,14 @@ def motoring_limit(p: DriveParameters, omega_m: float, v_dc: float) -> MotoringL
             break
         i = i_next
     at_full_field = phi_ss >= phi_top * (1 - 1e-9) and if_top >= if_full * (1 - 1e-9)
+    # a constant current in field weakening (iref, or the torque optimum
+    # k_eb*v_dc/(2R)) with e_b held constant is a constant power e_b*i
+    i_opt = p.k_eb * v_dc / (2.0 * r)
+    constant_current = abs(i - p.iref) < 1e-6 * p.iref or abs(i - i_opt) < 1e-6 * i_opt
     if phi_ss <= phi_low * (1 + 1e-9) and if_top > p.if_min:
-        zone = ZONES[3]
+        zone = ZONES[4]
     elif not at_full_field:
-        zone = ZONES[2]
+        zone = ZONES[3] if constant_current else ZONES[2]
     elif i >= p.iref * (1 - 1e-9):
         zone = ZONES[0]
     else:

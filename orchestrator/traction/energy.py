@@ -47,8 +47,9 @@ def energy_summary(df: pd.DataFrame, found: dict[str, list[str]], params: dict[s
         return None
 
     def motor_sum(var, groups=None):
-        groups = motors if groups is None else groups
-        vals = [d(m, var) for m in groups]
+        if not motors:
+            return None
+        vals = [d(m, var) for m in (motors if groups is None else groups)]
         return sum(vals) if None not in vals else None
 
     # groups whose field converter draws from the DC link (a parameter of MotorGroup)

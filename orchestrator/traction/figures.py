@@ -161,7 +161,7 @@ class _Figures:
         return speeds, total, zone_boundaries(speeds, per_group[0]), v_dc
 
     def _shade_zones(self, ax, zones):
-        colours = dict(zip(ZONES, ("tab:green", "tab:blue", "tab:orange", "tab:red")))
+        colours = dict(zip(ZONES, ("tab:green", "tab:blue", "tab:olive", "tab:orange", "tab:red")))
         for zone, v_from, v_to in zones:
             ax.axvspan(v_from, v_to, color=colours[zone], alpha=0.08, label=f"{zone} ({v_from:.1f}-{v_to:.1f} m/s)")
 
