@@ -217,6 +217,14 @@ def wrap(text: str, width: int, indent: int, first_indent: int | None = None) ->
                          break_on_hyphens=False)
 
 
+def wrap_settings(head: str, settings: list[str], width: int) -> list[str]:
+    """``head`` and the "name = value unit" settings wrapped at 8 columns (the first
+    line at 4), each setting kept whole on one line."""
+    glue = "\x00"  # not whitespace: wrap() and textwrap do not break at it
+    lines = wrap(head + ", ".join(text.replace(" ", glue) for text in settings), width, 8, 4)
+    return [line.replace(glue, " ") for line in lines]
+
+
 def described(head: str, description: str, width: int, indent: int, column: int = DESCRIPTION_COLUMN) -> list[str]:
     """``head`` at ``indent`` and its description wrapped in a column from ``column``;
     the description goes below the head instead when the head reaches into that column
@@ -293,9 +301,9 @@ def render_scenario(sc: dict, width: int) -> list[str]:
         lines += wrap(head, width, 6, 2)
         lines += wrap(comp["description"], width, 4)
         if comp["parameters"]:
-            lines += wrap("parameters: " + ", ".join(_setting(p) for p in comp["parameters"]), width, 8, 4)
+            lines += wrap_settings("parameters: ", [_setting(p) for p in comp["parameters"]], width)
         if comp["start_values"]:
-            lines += wrap("start values: " + ", ".join(_setting(p) for p in comp["start_values"]), width, 8, 4)
+            lines += wrap_settings("start values: ", [_setting(p) for p in comp["start_values"]], width)
     lines.append("")
     lines.append("Connections:")
     for conn in sc["connections"]:

@@ -373,7 +373,8 @@ P1_OUTPUTS = ["vehicle.v", "vehicle.x", "supply.v_dc", "motor_1.i_a", "motor_1.i
 #: (measured: below 1e-14, round-off)
 TOL_P1_SAME_SCHEDULE = 1e-9
 #: container driven at 10 ms (v_ref held for 10 internal steps) vs the orchestrator at 1 ms,
-#: relative to max |signal| (measured: v 4.2e-4, v_dc 1.3e-4, i_a 9.5e-3, i_f 0)
+#: relative to max |signal| (measured: v 4.2e-4, v_dc 1.3e-4, i_a 9.5e-3, i_f 0 while the
+#: excitation source is saturated, i.e. before field weakening begins)
 TOL_P1_HELD_INPUT = {"vehicle.v": 1e-3, "supply.v_dc": 1e-3, "motor_1.i_a": 2e-2, "motor_1.i_f": 1e-9}
 #: uf/Rf (Table 1): full field, the excitation source saturated at uf
 IF_FULL = 267.0 / 11.72
@@ -612,9 +613,14 @@ def test_paper1_container_driven_at_10ms(paper1):
     run = paper1["sequential_run_10ms"]
     data = paper1["gauss-seidel"]
     idx, _ = p1_on_orchestrator_grid(run, data, MASTER_STEP)
+    # the field current is independent of the inputs only while its source is saturated
+    # (i_f_ref at or above uf/Rf); field weakening starts at 19.9 s of this window
+    saturated = data["motor_1.i_f_ref"].to_numpy() >= IF_FULL
+    assert saturated[: int(0.9 * len(saturated))].all()
     for name, tol in TOL_P1_HELD_INPUT.items():
+        keep = saturated if name == "motor_1.i_f" else slice(None)
         ref = data[name].to_numpy()
-        diff = np.max(np.abs(run[name][idx] - ref)) / np.max(np.abs(ref))
+        diff = np.max(np.abs(run[name][idx][keep] - ref[keep])) / np.max(np.abs(ref))
         assert diff <= tol, f"{name}: {diff:.3g}"
 
 
@@ -627,8 +633,9 @@ def test_paper1_container_physics(paper1, mode):
     * phase 2 (0.12 m/s2 from 10 s): slope over 15-20 s within 0.005 m/s2, |v - v_ref|
       <= 0.02 m/s from 14 s;
     * v_dc within the 500-900 V the supply admits and not above the 750 V line (motoring);
-    * full field throughout: i_f = uf/Rf within 1e-6 A (the parameter i_f_start
-      reached the MotorGroups), no field reversal, the main contactor closed;
+    * full field until field weakening begins at the window's end (19.9 s, 4.7 m/s):
+      i_f = uf/Rf within 1e-6 A over the first 19.5 s (the parameter i_f_start reached
+      the MotorGroups), no field reversal, the main contactor closed;
     * motoring current: 0 <= i_a <= iref = 460 A."""
     r = paper1[mode + "_run"]
     t, v = r["time"], r["vehicle.v"]
@@ -645,6 +652,6 @@ def test_paper1_container_physics(paper1, mode):
     v_dc = r["supply.v_dc"]
     assert 500.0 <= v_dc.min() and v_dc.max() <= 750.0 + 1e-9
     for g in ("motor_1", "motor_2"):
-        assert np.max(np.abs(r[f"{g}.i_f"] - IF_FULL)) <= 1e-6
+        assert np.max(np.abs(r[f"{g}.i_f"][t <= 19.5] - IF_FULL)) <= 1e-6
         assert r[f"{g}.i_a"].min() >= 0.0 and r[f"{g}.i_a"].max() <= 460.0
     assert np.all(r["motor_1.reversal_phase"] == 0) and np.all(r["supply.contactor_closed"])

@@ -392,6 +392,8 @@ LIBCOSIM_TOLERANCES = {
     "paper2": {"vehicle.v": 1e-6, "vehicle.omega_w": 1e-3, "vehicle.slip": 1e-4},
     "paper1": {"vehicle.v": 1e-6, "supply.v_dc": 1e-4, "motor_1.i_a": 1e-4, "motor_1.i_f": 1e-6},
     "realistic1": {"vehicle.v": 1e-9, "supply.v_dc": 2e-7, "motor_1.i_a": 5e-7, "motor_1.i_f": 1e-9},
+    # realistic2 (no track tables; measured 6e-12 m/s, 6.7e-4 V, 4.8e-4 A, 9.4e-8 A)
+    "realistic2": {"vehicle.v": 1e-9, "supply.v_dc": 3e-3, "motor_1.i_a": 2.5e-3, "motor_1.i_f": 5e-7},
 }
 REALISTIC1_VS_NATIVE = {"vehicle.v": 1.5e-3, "supply.v_dc": 5.0, "motor_1.i_a": 30.0, "motor_1.i_f": 0.06}
 
@@ -432,9 +434,13 @@ def test_shipped_scenario_in_libcosim_as_exported(name, out):
         assert res["values"]["vehicle.omega_w"][-1] > 100
         assert 30.0 < res["values"]["vehicle.v"][-1] < 38.0
     else:
-        # the field established from the start: i_f = uf/Rf (Table 1: 267 V / 11.72 Ohm)
-        assert res["values"]["motor_1.i_f"][0] == pytest.approx(267.0 / 11.72, abs=1e-3)
-        assert max(res["values"]["vehicle.v"]) > 8.0  # the paper's top speed about 8.3 m/s; realistic1 20 m/s
+        # the field established from the start (paper1, realistic1: i_f = uf/Rf, Table 1:
+        # 267 V / 11.72 Ohm; realistic2: weakened to 6.97 A for its 10.5 m/s start)
+        # (realistic2's field is not held by a saturated source: by the first sample it
+        # has moved 0.03 A towards the field-weakening reference)
+        i_f_start, moved = (6.97, 0.1) if name == "realistic2" else (267.0 / 11.72, 1e-3)
+        assert res["values"]["motor_1.i_f"][0] == pytest.approx(i_f_start, abs=moved)
+        assert max(res["values"]["vehicle.v"]) > 8.0  # the paper's top speed about 8.3 m/s; realistic 17-20 m/s
 
 
 # ---- (b) fmpy's SSP support --------------------------------------------------------------

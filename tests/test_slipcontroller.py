@@ -117,7 +117,9 @@ class Controller:
 # ---- parameters and Eq 20 ----------------------------------------------------------
 def test_defaults_are_table1(fmu):
     _, _, _, starts = fmu
-    s = {k: float(v) for k, v in starts.items() if v is not None and k not in ("blending", "holding")}
+    s = {k: float(v) for k, v in starts.items()
+         if v is not None and k not in ("blending", "holding", "slip_limit_to_torque_max")}
+    assert starts["slip_limit_to_torque_max"] in ("false", False, 0)   # decision 15: torque_max ignored in mode 1
     assert s["Jeqv"] == pytest.approx(JEQV, rel=1e-12)
     assert JEQV == pytest.approx(6.8144, abs=1e-4)
     assert s["m_stc"] == pytest.approx(M_STC, rel=1e-12) and M_STC == 64072.0

@@ -125,11 +125,12 @@ static void profile_tracking(ModelData *m, int slip_guard) {
 
 static void slip_control(ModelData *m) {
     /* Per-group limit (docs/design.md, decisions 15 and 25): the optional
-     * slip_torque_limit, what the motor group can give now (torque_max, when
-     * connected) and the rated power at this motor speed (power_max / omega_m,
-     * omega_m = ng*omega_w); on the total torque Te. */
+     * slip_torque_limit, what the motor group can give now (the torque_max input, with
+     * slip_limit_to_torque_max) and the rated power at this motor speed
+     * (power_max / omega_m, omega_m = ng*omega_w); on the total torque Te. */
     const double omega_m = fabs(m->ng * m->omega_w);
-    const double t_group = fmin(fmin(m->slip_torque_limit, m->torque_max),
+    const double t_drive = m->slip_limit_to_torque_max ? m->torque_max : NO_LIMIT;
+    const double t_group = fmin(fmin(m->slip_torque_limit, t_drive),
                                 m->power_max / fmax(omega_m, POWER_LIMIT_OMEGA_MIN));
     const double t_lim = 2.0 * t_group;
     double d_int;
