@@ -270,14 +270,17 @@ def test_step_control_agrees_with_the_fixed_1e4_run_at_a_fraction_of_its_steps(f
 
 
 def test_error_control_shrinks_the_step_at_the_field_reversal_and_grows_it_in_cruise():
-    """paper1 to 130 s: cruise at 8.3 m/s from 50 to 65 s, the field reversal for the
-    first electric braking after 120 s (motor_1.reversal_phase leaves 0)."""
-    result = api.run(_controlled(130.0, {"method": "error", "tolerance": 1e-2}), plots=False)
+    """paper1 to 140 s: cruise at 8.3 m/s from 50 to 65 s, the field reversal for the
+    first electric braking after 130 s (motor_1.reversal_phase leaves 0; the reversal
+    waits for a braking demand past the deadband that lasts reversal_delay)."""
+    result = api.run(_controlled(140.0, {"method": "error", "tolerance": 1e-2}), plots=False)
     assert result.complete, result.error
     data = result.data
     step, phase = data["master.step_s"], data["motor_1.reversal_phase"]
     reversal = phase.index[(phase.values != 0) & (phase.index.values > 1.0)][0]
-    near_reversal = step[(step.index > reversal - 0.2) & (step.index < reversal + 0.2)]
+    # the sequence: armature current to zero, the field reversed, the current re-established
+    # as the field returns (docs/design.md, decisions 18 and 20): about 3 s in paper1
+    near_reversal = step[(step.index > reversal - 0.2) & (step.index < reversal + 3.0)]
     cruise = step[(step.index >= 50) & (step.index < 65)]
     assert near_reversal.min() <= cruise.median() / 10
     assert cruise.median() >= 10 * 1e-3  # grown to ten times the initial 1e-3 s step

@@ -145,13 +145,38 @@ def test_fmu_error_reported_alike_by_both_engines(fmi_version):
     assert_identical(python, compiled)
 
 
+def run_with_nan_injected(engine_name: str, k_inject: int) -> RunData:
+    """The coasting vehicle with step_multiple 5, its exchanged output `v` set to NaN
+    after base step k_inject - 1: the vehicle does not step again before k_inject + 4,
+    so the value stays NaN in the exchange buffer (FMUs refuse NaN themselves, and the
+    scenario check refuses it in a signal table, so the master's own NaN/inf check is
+    reached only this way)."""
+    doc = coasting({"load": {"type": "constant", "value": 0.0, "to": ["vehicle.f_brake"]}})
+    doc["components"]["vehicle"]["step_multiple"] = 5
+    doc["connections"] = []
+    system = prepare(doc)
+    master = Master(system)
+    engines = {}
+
+    def injecting(stepping, k_begin, k_end):
+        engine = engines.setdefault("engine", native.NativeEngine(stepping) if engine_name == "native"
+                                    else PYTHON_ENGINES[stepping.method])
+        if k_begin < k_inject < k_end:
+            engine(stepping, k_begin, k_inject)
+            k_begin = k_inject
+        if k_begin == k_inject:
+            slot = master.layout.slot_names["real"].index("vehicle.v")
+            stepping.buffers["real"][slot] = float("nan")
+        engine(stepping, k_begin, k_end)
+    return master.run(engine=injecting)
+
+
 def test_nan_reported_alike_by_both_engines():
-    doc = coasting({"torque": {"type": "time_table", "time_s": [0, 0.5], "values": [0.0, float("nan")],
-                               "interpolation": "step", "to": ["vehicle.torque_1"]}})
-    python, compiled = run_both(doc)
+    python, compiled = run_with_nan_injected("python", 502), run_with_nan_injected("native", 502)
     assert not python.complete
-    assert python.error == "signal: torque at t = 0.5 s: value is nan (not finite)"
-    assert python.steps_done == 499 and python.time_s[-1] == pytest.approx(0.49)
+    # found at the end of base step 502 (the vehicle steps at 500 and 505), t = 0.503 s
+    assert python.error == "vehicle: v at t = 0.503 s: value is nan (not finite)", python.error
+    assert python.steps_done == 502
     assert_identical(python, compiled)
 
 
