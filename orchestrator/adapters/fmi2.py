@@ -19,12 +19,12 @@ from ..modeldesc import Variable
 from ..system import Component
 from .blocks import CTYPES, Block, buffer_view, check_status, input_block
 from .logger import FmuLogs
-from .state import FmuStateCalls
+from .state import FmuStateCalls, StateMethods
 
 _TYPE_NAMES = {"real": "Real", "integer": "Integer", "boolean": "Boolean"}
 
 
-class Fmi2Instance:
+class Fmi2Instance(StateMethods):
     """One FMI 2.0 instance; subclasses add how it advances in time (:meth:`make_do_step`)."""
 
     fmpy_class = fmi2.FMU2Slave
@@ -88,42 +88,6 @@ class Fmi2Instance:
             self.f["fmi2FreeInstance"](self.c)
             self.c = None
         self.fmu.freeLibrary()
-
-    # -- FMU state: rollback and snapshots (orchestrator.adapters.state) ----------
-    def can_get_and_set_state(self) -> bool:
-        md = self.comp.md
-        interface = md.coSimulation if self.comp.interface == "cs" else md.modelExchange
-        return bool(interface.canGetAndSetFMUstate)
-
-    def can_serialize_state(self) -> bool:
-        md = self.comp.md
-        interface = md.coSimulation if self.comp.interface == "cs" else md.modelExchange
-        return bool(interface.canSerializeFMUstate)
-
-    def make_state_keeping(self) -> tuple[Callable[[float], None], Callable[[float], None]]:
-        """(save(t), restore(t)): keep the FMU state in one slot, and go back to it."""
-        return self.states.make_keeping()
-
-    def serialize_state(self, t: float) -> bytes:
-        return self.states.serialize(t)
-
-    def restore_serialized_state(self, data: bytes, t: float) -> None:
-        self.states.restore_serialized(data, t)
-
-    def make_set_input_derivatives(self, tracker, interpolated_slots: set[int] = frozenset()
-                                   ) -> Callable[[float], None] | None:
-        """Input extrapolation: none here (Co-Simulation FMUs only, see fmi2_cs)."""
-        return None
-
-    def make_get_output_derivatives(self, slopes: np.ndarray) -> Callable[[float], None] | None:
-        return None
-
-    def adapter_state(self) -> dict:
-        """What the adapter itself holds between steps beyond the FMU state (JSON data)."""
-        return {}
-
-    def set_adapter_state(self, state: dict, t: float) -> None:
-        """Restore :meth:`adapter_state` after the FMU state was restored."""
 
     # -- exchange blocks -------------------------------------------------------
     def bind(self, buffers: dict[str, np.ndarray], layout: ComponentLayout) -> None:

@@ -18,13 +18,13 @@ from ..modeldesc import Variable
 from ..system import Component
 from .blocks import CTYPES, Block, FmiCalls, buffer_view, check_status, function_address, input_block
 from .logger import FmuLogs
-from .state import FmuStateCalls
+from .state import FmuStateCalls, StateMethods
 
 #: kind -> (FMI 3.0 type name in the function names, ctypes element type)
 FMI3_TYPES = {"real": ("Float64", c_double), "integer": ("Int32", ctypes.c_int32), "boolean": ("Boolean", ctypes.c_bool)}
 
 
-class Fmi3CoSimulation:
+class Fmi3CoSimulation(StateMethods):
     """An FMI 3.0 Co-Simulation instance."""
 
     def __init__(self, comp: Component, unzip_dir: str, logs: FmuLogs, logging_on: bool):
@@ -88,37 +88,6 @@ class Fmi3CoSimulation:
             self.f["fmi3FreeInstance"](self.c)
             self.c = None
         self.fmu.freeLibrary()
-
-    # -- FMU state: rollback and snapshots (orchestrator.adapters.state) ----------
-    def can_get_and_set_state(self) -> bool:
-        return bool(self.comp.md.coSimulation.canGetAndSetFMUstate)
-
-    def can_serialize_state(self) -> bool:
-        return bool(self.comp.md.coSimulation.canSerializeFMUstate)
-
-    def make_state_keeping(self) -> tuple[Callable[[float], None], Callable[[float], None]]:
-        """(save(t), restore(t)): keep the FMU state in one slot, and go back to it."""
-        return self.states.make_keeping()
-
-    def serialize_state(self, t: float) -> bytes:
-        return self.states.serialize(t)
-
-    def restore_serialized_state(self, data: bytes, t: float) -> None:
-        self.states.restore_serialized(data, t)
-
-    def make_set_input_derivatives(self, tracker, interpolated_slots: set[int] = frozenset()
-                                   ) -> Callable[[float], None] | None:
-        """FMI 3.0 Co-Simulation has no input derivatives: inputs are held over the step."""
-        return None
-
-    def make_get_output_derivatives(self, slopes: np.ndarray) -> Callable[[float], None] | None:
-        return None
-
-    def adapter_state(self) -> dict:
-        return {}
-
-    def set_adapter_state(self, state: dict, t: float) -> None:
-        """Nothing beyond the FMU state."""
 
     def bind(self, buffers: dict[str, np.ndarray], layout: ComponentLayout) -> None:
         """Pre-build the value-reference and value arrays of this instance."""

@@ -86,3 +86,46 @@ class FmuStateCalls:
             if slot.value:
                 self.release(self.c, byref(slot))
         self.held = []
+
+
+class StateMethods:
+    """The FMU-state part of the adapter protocol, shared by the adapters: they set
+    ``self.states`` (a :class:`FmuStateCalls`) and ``self.comp``, and override what
+    their interface does differently (input and output derivatives in FMI 2.0
+    Co-Simulation, the integrator's own state in Model Exchange)."""
+
+    def _interface(self):
+        md = self.comp.md
+        return md.coSimulation if self.comp.interface == "cs" else md.modelExchange
+
+    def can_get_and_set_state(self) -> bool:
+        return bool(self._interface().canGetAndSetFMUstate)
+
+    def can_serialize_state(self) -> bool:
+        return bool(self._interface().canSerializeFMUstate)
+
+    def make_state_keeping(self) -> tuple[Callable[[float], None], Callable[[float], None]]:
+        """(save(t), restore(t)): keep the FMU state in one slot, and go back to it."""
+        return self.states.make_keeping()
+
+    def serialize_state(self, t: float) -> bytes:
+        return self.states.serialize(t)
+
+    def restore_serialized_state(self, data: bytes, t: float) -> None:
+        self.states.restore_serialized(data, t)
+
+    def make_set_input_derivatives(self, tracker, interpolated_slots: set[int] = frozenset()
+                                   ) -> Callable[[float], None] | None:
+        """Input extrapolation: None where the interface takes no input derivatives
+        (FMI 2.0 Model Exchange; FMI 3.0 Co-Simulation holds its inputs over a step)."""
+        return None
+
+    def make_get_output_derivatives(self, slopes) -> Callable[[float], None] | None:
+        return None
+
+    def adapter_state(self) -> dict:
+        """What the adapter itself holds between steps beyond the FMU state (JSON data)."""
+        return {}
+
+    def set_adapter_state(self, state: dict, t: float) -> None:
+        """Restore :meth:`adapter_state` after the FMU state was restored."""
