@@ -3,10 +3,10 @@
 input extrapolation (orchestrator.extrapolation) and communication step control
 (orchestrator.stepcontrol).
 
-Horizons are short to keep the suite quick: paper scenario 1 to 30 s with the
-snapshot at 10 s (the field is established and the vehicle accelerating, every
-FMU's state is moving), instead of the issue's 100 s and 270 s; nothing in the
-mechanism depends on the times.
+The snapshot tests run paper scenario 1 in full (270 s) with the snapshot at 100 s
+(the vehicle slowing on the level, every FMU's state moving), on the native engine
+(the default) where the mechanism allows; the other horizons are short to keep the
+suite quick.
 """
 from __future__ import annotations
 
@@ -21,13 +21,13 @@ from orchestrator.errors import ScenarioError
 from orchestrator.master import PYTHON_ENGINES
 from orchestrator.scenario import read_json, resolve_scenario_path
 
-STOP_S, SNAPSHOT_S = 30.0, 10.0
+STOP_S, SNAPSHOT_S = 270.0, 100.0  # the whole of paper1, saved at 100 s
 
 
 @pytest.fixture(scope="module")
 def uninterrupted(tmp_path_factory):
-    """paper1 to 30 s, saving a snapshot at 10 s on the way."""
-    snapshot = tmp_path_factory.mktemp("snapshot") / "paper1_at_10s.snapshot"
+    """paper1 in full (270 s), saving a snapshot at 100 s on the way."""
+    snapshot = tmp_path_factory.mktemp("snapshot") / "paper1_at_100s.snapshot"
     result = api.run("paper1", stop_time_s=STOP_S, plots=False, snapshot_at_s=SNAPSHOT_S, snapshot_file=snapshot)
     assert result.complete, result.error
     return result, snapshot
@@ -83,7 +83,7 @@ def test_a_fork_may_not_change_a_fixed_parameter(uninterrupted):
 
 def test_run_from_a_snapshot_on_the_command_line(uninterrupted, tmp_path, capsys):
     _, snapshot = uninterrupted
-    assert main(["run", "paper1", "--stop", "12", "--from", str(snapshot), "--out", str(tmp_path / "fork"),
+    assert main(["run", "paper1", "--stop", "102", "--from", str(snapshot), "--out", str(tmp_path / "fork"),
                  "--no-plots", "-q"]) == 0
     assert main(["run", "paper1", "--from", str(tmp_path / "missing.snapshot"), "-q", "--no-plots",
                  "--out", str(tmp_path / "x")]) == EXIT_BAD_INPUT
@@ -284,6 +284,25 @@ def test_error_control_shrinks_the_step_at_the_field_reversal_and_grows_it_in_cr
     cruise = step[(step.index >= 50) & (step.index < 65)]
     assert near_reversal.min() <= cruise.median() / 10
     assert cruise.median() >= 10 * 1e-3  # grown to ten times the initial 1e-3 s step
+
+
+def test_error_control_shrinks_the_step_at_the_contactor_closing():
+    """paper1 from an empty filter capacitor (supply.v_dc_start = 0): it charges through
+    the pre-charge resistor, then the main contactor closes (t_precharge, about 1 s) and
+    the line current steps and rings in the L1-C filter; the step shrinks there and
+    grows back once the ringing has died out."""
+    result = api.run(_controlled(4.0, {"method": "error", "tolerance": 1e-2}),
+                     overrides=["supply.v_dc_start=0"], plots=False)
+    assert result.complete, result.error
+    data = result.data
+    step, closed = data["master.step_s"], data["supply.contactor_closed"]
+    closing = closed.index[np.flatnonzero(np.diff(closed.values) != 0) + 1][0]
+    assert 0.9 < closing < 1.2
+    near_closing = step[(step.index > closing - 0.05) & (step.index < closing + 0.05)]
+    before = step[(step.index >= closing - 0.5) & (step.index < closing - 0.1)]
+    after = step[step.index >= 3.0]
+    assert near_closing.min() <= before.median() / 10
+    assert after.median() >= 10 * near_closing.min()
 
 
 # ---------------------------------------------------------------------------------
