@@ -4,12 +4,14 @@ Expected values come from docs/design.md#scenarios (the profile) and the paper's
 with Table 1, computed here."""
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 import pytest
 
 import orchestrator
+from orchestrator.scenario import builtin_scenarios
 
 G = 9.81
 #: Eq 4 with Table 1
@@ -46,9 +48,12 @@ def between(result, t0, t1):
     return d[(d.index >= t0) & (d.index <= t1)]
 
 
-def test_paper1_runs_complete(paper1):
+def test_paper1_records_every_20th_step_to_270_s(paper1):
+    """270 s at 1 ms recorded every 20 steps (the scenario's decimation): the rows are
+    t = 0, 0.02, ..., 270 s, 13 501 of them."""
     assert paper1.complete, paper1.error
-    assert paper1.data.index[-1] == pytest.approx(270.0)
+    expected = np.arange(270_000 // 20 + 1) * 0.02
+    assert paper1.data.index.to_numpy() == pytest.approx(expected, abs=1e-9)
 
 
 def test_profile_is_the_design_profile(paper1):
@@ -114,28 +119,201 @@ def test_resistances_follow_eq_6_to_9(paper1):
     assert w["vehicle.f_grad"].to_numpy() == pytest.approx(M_STC * G * math.sin(math.atan(2 / 1000)), rel=1e-6)
 
 
-def test_energy_balance_closes(paper1):
-    s = paper1.summary
-    assert s["energy_from_line_J"] > 0
+#: the energy audit's residual (docs/design.md, energy audit) relative to the line
+#: energy: measured -1.4e-5 (paper1) and -2.3e-5 (realistic1) with
+#: `.venv/bin/python -m pytest tests/test_orchestrator_paper1.py` (the summaries'
+#: energy_balance_residual_relative); the tolerance is about 10 times the larger
+ENERGY_RESIDUAL_TOLERANCE = 2.5e-4
+#: integrals of the recorded rows (every 20 ms, trapezoid) against the FMUs' own energy
+#: integrals (ode5 at 1 ms): measured within 7.6e-6 (paper1) and 2.2e-6 (realistic1) of
+#: the energy drawn from the line; the tolerance is 13 times the larger
+ROW_INTEGRAL_TOLERANCE = 1e-4
+#: Table 1: line resistance R1 [Ohm]
+R1 = 0.1
+
+
+def integral(data, values):
+    """Trapezoid integral of a recorded quantity over the run [unit * s]."""
+    return float(np.trapezoid(values, data.index.to_numpy()))
+
+
+@pytest.mark.parametrize("name", ["paper1", "realistic1"])
+def test_energy_drawn_and_returned_are_the_line_power_integrals(request, name):
+    """p_line = u_line i_line; the energy drawn is the integral of its positive part, the
+    energy returned (e_regen) of its negative part, e_line their difference (PowerSupply's
+    variable descriptions); the line loss is R1 times the integral of i_line^2 with
+    R1 = 0.1 Ohm of Table 1; the mechanical brake's energy the integral of f_brake |v|.
+    summary.json reports the FMUs' integrals at the end of the run."""
+    r = request.getfixturevalue(name)
+    d, s = r.data, r.summary
+    p_line = d["supply.p_line"].to_numpy()
+    assert p_line == pytest.approx(d["supply.u_line"].to_numpy() * d["supply.i_line"].to_numpy(), rel=1e-12)
+    e_line, e_regen = d["supply.e_line"].to_numpy(), d["supply.e_regen"].to_numpy()
+    drawn = e_line[-1] + e_regen[-1]
+    assert s["energy_from_line_J"] == pytest.approx(e_line[-1] - e_line[0], rel=1e-12)
+    assert s["energy_returned_to_line_J"] == pytest.approx(e_regen[-1] - e_regen[0], rel=1e-12)
+    assert s["energy_drawn_from_line_J"] == pytest.approx(drawn, rel=1e-12)
+    tolerance = ROW_INTEGRAL_TOLERANCE * drawn
+    assert abs(integral(d, np.maximum(p_line, 0.0)) - drawn) < tolerance
+    assert abs(integral(d, np.maximum(-p_line, 0.0)) - e_regen[-1]) < tolerance
+    assert abs(integral(d, p_line) - e_line[-1]) < tolerance
+    assert e_regen[-1] > 0.1 * drawn  # both runs brake electrically into a receptive line
+    line_loss = R1 * integral(d, d["supply.i_line"].to_numpy() ** 2)
+    assert s["energy_line_losses_J"] == pytest.approx(line_loss, rel=ROW_INTEGRAL_TOLERANCE)
+    brake = integral(d, d["vehicle.f_brake_applied"].to_numpy() * np.abs(d["vehicle.v"].to_numpy()))
+    assert abs(s["energy_mechanical_brake_J"] - brake) < tolerance
+    # the braking chopper conducts from v_chopper_on = 880 V only
+    assert s["max_v_dc_V"] < 880.0 and s["energy_brake_resistor_J"] == 0.0
+
+
+@pytest.mark.parametrize("name", ["paper1", "realistic1"])
+def test_energy_balance_closes(request, name):
+    s = request.getfixturevalue(name).summary
     assert s["energy_balance_residual_J"] is not None, s.get("energy_balance_missing")
-    assert abs(s["energy_balance_residual_J"]) < 0.01 * abs(s["energy_from_line_J"])
-    assert abs(s["energy_balance_residual_relative"]) < 0.01
+    assert abs(s["energy_balance_residual_relative"]) < ENERGY_RESIDUAL_TOLERANCE
+    assert s["energy_balance_residual_relative"] == pytest.approx(
+        s["energy_balance_residual_J"] / s["energy_from_line_J"], rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["paper1", "realistic1"])
+def test_distance_is_the_integral_of_the_speed(request, name):
+    """x is the integral of v: the trapezoid rule over the recorded rows errs by at most
+    dt^2/12 times the total variation of the acceleration (measured 1.5e-5 m in paper1,
+    3.2e-5 m in realistic1, against bounds of 1.2e-4 and 2.4e-4 m); the tolerance is
+    twice the bound, as the rows see only part of the acceleration's variation."""
+    d, s = request.getfixturevalue(name).data, request.getfixturevalue(name).summary
+    t, v, x = d.index.to_numpy(), d["vehicle.v"].to_numpy(), d["vehicle.x"].to_numpy()
+    dt = np.max(np.diff(t))
+    bound = dt ** 2 / 12 * np.sum(np.abs(np.diff(d["vehicle.a"].to_numpy())))
+    from_speed = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
+    assert np.max(np.abs(x - x[0] - from_speed)) < 2 * bound
+    assert s["distance_m"] == pytest.approx(x[-1] - x[0], rel=1e-12)
+
+
+#: Table 1 motor data (MotorGroup defaults)
+KT, KE, R2, UF, RF, IF_MAX, IF_MIN = 144.0, 142.85, 0.0328, 267.0, 11.72, 23.0, 2.0
+AA_SAT, NN_SAT = 0.000021, 1.5345  # Eq 13 armature reaction
+#: MotorGroup: share of v_dc given to the induced voltage, open-circuit voltage margin
+K_EB, K_EMF_OPEN = 0.9, 0.95
+#: Rq per scenario: Table 1 literal (decision 9), realistic1's 0.1128 Ohm
+RQ = {"paper1": 1.128, "realistic1": 0.1128}
+
+
+def flux(i_f, i_a):
+    """Eq 13 with the armature reaction (decision 8): |phi| [Wb]."""
+    return np.maximum(saturation(i_f) - AA_SAT * np.abs(i_a) ** NN_SAT, 0.0) / 100.0
+
+
+@pytest.mark.parametrize("name", ["paper1", "realistic1"])
+def test_torque_is_eq_15_of_the_flux_and_current(request, name):
+    """At every recorded row each group's torque is 2 Kt phi i_a (Eq 15, two motors,
+    Kt = 144 of Table 1) with phi of Eq 13 from i_f and i_a (decision 8), and the
+    vehicle gets that torque (measured: equal to the last bit; 1e-12 of the largest
+    torque allows for round-off)."""
+    d = request.getfixturevalue(name).data
+    for m, vehicle_input in (("motor_1", "vehicle.torque_1"), ("motor_2", "vehicle.torque_2")):
+        i_a, i_f, phi = d[f"{m}.i_a"].to_numpy(), d[f"{m}.i_f"].to_numpy(), d[f"{m}.phi"].to_numpy()
+        torque = d[f"{m}.torque"].to_numpy()
+        scale = np.max(np.abs(torque))
+        assert scale > 100.0, m  # the groups drive (paper1 up to 815 N.m per group)
+        assert np.max(np.abs(phi - np.sign(i_f) * flux(i_f, i_a))) < 1e-12 * np.max(np.abs(phi)), m
+        assert np.max(np.abs(torque - 2 * KT * phi * i_a)) < 1e-12 * scale, m
+        assert np.array_equal(d[vehicle_input].to_numpy(), torque), m
+
+
+def motoring_current_cap(v_dc, omega_m, rq):
+    """MotorGroup's armature current cap when motoring, from Table 1: iref at low speed;
+    in field weakening the larger of the current of maximum torque k_eb v_dc/(2 R) and
+    the field-weakening boundary (k_eb v_dc - 2 Ke phi_full omega_m)/R, R = Rq + R2,
+    phi_full of Eq 13 at the highest field the weakening allows (full field uf/Rf, or
+    less where the open-circuit voltage 2 Ke phi(i_f, 0) omega_m would pass
+    k_emf_open v_dc, decision 21) and the armature reaction of iref."""
+    r = rq + R2
+    w = np.abs(omega_m)
+    if_full = min(IF_MAX, UF / RF)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sat_open = np.where(w > 0, 100.0 * K_EMF_OPEN * np.maximum(v_dc, 0.0) / (2.0 * KE * w), np.inf)
+        i_open = -np.log(1.0 - sat_open / A_SAT) / B_SAT
+    field = np.where(sat_open >= A_SAT, if_full, np.maximum(np.minimum(if_full, i_open), min(IF_MIN, if_full)))
+    phi_full = flux(field, IREF)
+    i_weakening = (K_EB * v_dc - 2.0 * KE * phi_full * w) / r
+    return np.clip(np.maximum(K_EB * v_dc / (2.0 * r), i_weakening), 0.0, IREF)
+
+
+@pytest.mark.parametrize("name", ["paper1", "realistic1"])
+def test_armature_current_within_the_current_cap(request, name):
+    """The current reference never exceeds the cap computed from Table 1 (iqm braking,
+    the field-weakening cap motoring), the current follows within the loop's lag, and
+    the peak in summary.json is below the largest cap. realistic1's braking from 20 m/s
+    asks for more than iqm: its peak is iqm (500 A)."""
+    r = request.getfixturevalue(name)
+    d = r.data
+    for m in ("motor_1", "motor_2"):
+        braking = d[f"{m}.braking"].to_numpy() > 0.5
+        cap = np.where(braking, IQM, motoring_current_cap(d[f"{m}.v_dc"].to_numpy(), d[f"{m}.omega_m"].to_numpy(),
+                                                          RQ[name]))
+        i_a_ref, i_a = d[f"{m}.i_a_ref"].to_numpy(), np.abs(d[f"{m}.i_a"].to_numpy())
+        assert np.max(i_a_ref - cap) <= 1e-9 * IQM, (m, d.index[np.argmax(i_a_ref - cap)])
+        assert np.max(i_a - cap * (1 + LAG_MARGIN)) <= 0.0, (m, d.index[np.argmax(i_a - cap)])
+        assert r.summary["peak_armature_current_A_per_group"][m] == pytest.approx(np.max(i_a), rel=1e-12)
+        if name == "realistic1":
+            assert np.max(i_a) == pytest.approx(IQM, rel=1e-9), m
+    assert r.summary["peak_armature_current_A"] <= IQM
+
+
+@pytest.mark.parametrize("name", ["paper1", "realistic1"])
+def test_field_weakening_starts_where_the_full_field_emf_reaches_its_reference(request, name):
+    """Section 1: the field is weakened once the induced voltage at full field,
+    e_b = 2 Ke phi(uf/Rf, i_a) omega_m (Eq 13, 15), reaches the reference
+    e_b_ref = k_eb v_dc - (Rq + R2) i_a_ref. The reference is that formula on every
+    row of the first acceleration (field established, i_a_ref the torque's demand); i_f leaves its maximum uf/Rf (by 0.5 %) no earlier than the first row
+    where the full-field EMF reaches it, and within 1 s after (the field and weakening
+    loops, 1 Hz and 0.3 Hz, lag: measured 0.28 s in paper1, 0.10 s in realistic1)."""
+    d = request.getfixturevalue(name).data
+    t = d.index.to_numpy()
+    i_f_full = UF / RF
+    for m in ("motor_1", "motor_2"):
+        v_dc, omega_m = d[f"{m}.v_dc"].to_numpy(), np.abs(d[f"{m}.omega_m"].to_numpy())
+        i_a, i_a_ref, i_f = d[f"{m}.i_a"].to_numpy(), d[f"{m}.i_a_ref"].to_numpy(), d[f"{m}.i_f"].to_numpy()
+        e_ref = np.maximum(K_EB * v_dc - (RQ[name] + R2) * i_a_ref, 0.0)
+        first_acceleration = (d[f"{m}.braking"].to_numpy() < 0.5) & (t > 1.0) & (t < 50.0)
+        error = np.abs(d[f"{m}.e_b_ref"].to_numpy() - e_ref)[first_acceleration]
+        assert np.max(error) < 1e-9 * K_EB * np.max(v_dc), m
+        full_field_emf = 2 * KE * flux(i_f_full, i_a) * omega_m
+        reached = np.flatnonzero(first_acceleration & (full_field_emf >= e_ref))
+        left = np.flatnonzero(first_acceleration & (i_f < 0.995 * i_f_full))
+        assert reached.size and left.size, m
+        assert np.all(i_f[(t > 1.0) & (t < t[reached[0]])] > 0.995 * i_f_full), m  # full field before
+        lag = t[left[0]] - t[reached[0]]
+        assert 0.0 <= lag < 1.0, (m, t[reached[0]], t[left[0]])
 
 
 def test_summary_numbers(paper1):
     s = paper1.summary
+    assert s["top_speed_m_s"] == pytest.approx(np.max(paper1.data["vehicle.v"].to_numpy()), rel=1e-12)
     assert s["top_speed_m_s"] == pytest.approx(V_225, abs=SPEED_TOLERANCE)
-    assert s["peak_armature_current_A"] <= 500.0 + 1.0  # iqm of Table 1 bounds braking, iref motoring
-    assert s["peak_line_current_A"] > 0
-    for key in ("energy_returned_to_line_J", "energy_brake_resistor_J", "energy_mechanical_brake_J",
-                "energy_losses_J"):
-        assert s[key] is not None and s[key] >= 0.0, key
+    assert s["peak_line_current_A"] == pytest.approx(np.max(np.abs(paper1.data["supply.i_line"].to_numpy())), rel=1e-12)
+
+
+#: orchestrator.traction.figures draws each figure 8 x 4.5 in at 110 dpi
+FIGURE_PIXELS = (8 * 110, round(4.5 * 110))
+
+
+def png_size(path):
+    """(width, height) from a PNG's IHDR chunk; AssertionError if it is no PNG."""
+    head = path.read_bytes()[:24]
+    assert head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR", path
+    return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
 
 
 def test_paper_figures_written(paper1):
-    names = {p.name for p in paper1.out_dir.iterdir()}
+    """The scenario's figures 4 to 13 (its "plots"), each a PNG of the drawn size."""
+    from orchestrator.traction.figures import FIGURE_FILES
     for n in (4, 5, 6, 7, 8, 9, 10, 11, 12, 13):
-        assert any(name.startswith(f"fig{n:02d}_") and name.endswith(".png") for name in names), n
+        path = paper1.out_dir / FIGURE_FILES[n]
+        assert path.is_file(), n
+        assert png_size(path) == FIGURE_PIXELS, n
+    assert not any(p.name.startswith("fig14") for p in paper1.out_dir.iterdir())  # paper2's figures are not drawn
 
 
 # -- master properties on the five-FMU system, first 30 s --------------------------------------
@@ -173,10 +351,24 @@ def test_halving_the_step_changes_little(short_gs):
     compare(short_gs, fine, CHECKED, 1e-2)
 
 
-def test_set_override_reaches_the_fmu(tmp_path):
-    r = orchestrator.run("paper1", stop_time_s=1.0, overrides=["motor_1.Rq=0.1128", "supply.v_dc_start=700"])
-    assert r.complete
-    assert r.data["supply.v_dc"].iloc[0] == pytest.approx(700.0)
+def test_set_override_reaches_the_fmu():
+    """motor_1.Rq = 0.1128 (realistic1's armature) and supply.v_dc_start = 700 V over
+    the first second: each group's armature loss is (Rq + R2) times the integral of
+    i_a^2, with the overridden Rq for motor_1 and Table 1's 1.128 Ohm for motor_2; the
+    DC link starts at 700 V. Recorded every step so the trapezoid rule follows the
+    current's rise (measured within 1.7e-5 of the loss; tolerance 1e-3; the other Rq
+    would be off by a factor 8)."""
+    doc = json.loads(builtin_scenarios()["paper1"].read_text())
+    doc["recording"]["decimation"] = 1
+    doc["plots"] = []
+    r = orchestrator.run(doc, stop_time_s=1.0, overrides=["motor_1.Rq=0.1128", "supply.v_dc_start=700"])
+    assert r.complete, r.error
+    d = r.data
+    assert d["supply.v_dc"].iloc[0] == pytest.approx(700.0)
+    for m, rq in (("motor_1", 0.1128), ("motor_2", 1.128)):
+        loss = d[f"{m}.e_loss_armature"].to_numpy()
+        assert loss[-1] > 100.0, m  # the groups carry current in the first second
+        assert loss[-1] - loss[0] == pytest.approx((rq + R2) * integral(d, d[f"{m}.i_a"].to_numpy() ** 2), rel=1e-3), m
 
 
 # -- the realistic run --------------------------------------------------------------------------
