@@ -8,6 +8,7 @@ import shutil
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import orchestrator
@@ -57,11 +58,33 @@ def expect_error(tmp_path: Path, doc: dict, json_path: str, *words: str) -> Scen
     return err
 
 
+#: Table 1: filter capacitor C [F], line inductance L1 [H]
+C_FILTER, L1 = 18.8e-3, 1e-3
+
+
 def test_valid_scenario_runs(tmp_path):
+    """The valid scenario runs with its parameters applied and the connection fed:
+    supply_b's line resistance is its R1 = 0.2 Ohm (supply_a keeps Table 1's 0.1 Ohm);
+    the stored energies are C v_dc^2/2 and L1 i_line^2/2; the charge into each filter
+    capacitor, C (v_dc(t) - v_dc(0)), is the integral of i_line minus the 2 x 10 A load
+    (Eq 17; trapezoid over the 1 ms rows, measured within 3.5e-3, tolerance 1e-2), and
+    supply_b, fed by a capacitor whose voltage falls, loses more charge than supply_a."""
     result = orchestrator.run(write(tmp_path, two_supplies()), out_dir=tmp_path / "out")
     assert result.complete
     assert (tmp_path / "out" / "results.csv").is_file()
     assert result.warnings == []
+    d = result.data
+    t = d.index.to_numpy()
+    assert t == pytest.approx([0.001 * k for k in range(11)], abs=1e-12)
+    charge = {}
+    for name, r1 in (("supply_a", 0.1), ("supply_b", 0.2)):
+        v_dc, i_line = d[f"{name}.v_dc"].to_numpy(), d[f"{name}.i_line"].to_numpy()
+        assert d[f"{name}.r_line"].to_numpy() == pytest.approx(r1, rel=1e-12)
+        assert d[f"{name}.e_capacitor"].to_numpy() == pytest.approx(0.5 * C_FILTER * v_dc ** 2, rel=1e-12)
+        assert d[f"{name}.e_inductor"].to_numpy() == pytest.approx(0.5 * L1 * i_line ** 2, rel=1e-12, abs=1e-12)
+        charge[name] = C_FILTER * (v_dc[-1] - v_dc[0])
+        assert charge[name] == pytest.approx(np.trapezoid(i_line - 20.0, t), rel=1e-2), name
+    assert charge["supply_b"] < charge["supply_a"] < 0.0
 
 
 def test_unknown_top_level_key(tmp_path):

@@ -323,10 +323,12 @@ def short_gs():
     return orchestrator.run("paper1", stop_time_s=30.0)
 
 
-def compare(a, b, cols, tol):
+def compare(a, b, tolerances):
+    """Largest difference of each column at common times, relative to the column's
+    largest value, against its tolerance."""
     fa = a.data
     fb = b.data.reindex(fa.index, method="nearest", tolerance=1e-9)
-    for col in cols:
+    for col, tol in tolerances.items():
         x, y = fa[col].to_numpy(), fb[col].to_numpy()
         ok = ~np.isnan(y)
         assert ok.sum() > 0.9 * len(x)
@@ -334,21 +336,28 @@ def compare(a, b, cols, tol):
         assert rel < tol, f"{col}: {rel:.2e}"
 
 
-CHECKED = ("vehicle.v", "vehicle.x", "motor_1.i_a", "motor_1.i_f", "supply.v_dc", "supply.e_line")
+#: Jacobi against Gauss-Seidel over 0-30 s, measured on these runs (compare's relative
+#: differences printed): v 6.7e-5, x 2.4e-6, i_a 1.9e-3
+#: (the current loop's transients), i_f 1.4e-6, v_dc 2.2e-5, e_line 4.9e-5; tolerances
+#: 4 to 7 times those
+JACOBI_TOLERANCES = {"vehicle.v": 3e-4, "vehicle.x": 1e-5, "motor_1.i_a": 1e-2, "motor_1.i_f": 1e-5,
+                     "supply.v_dc": 1e-4, "supply.e_line": 2e-4}
+#: 1 ms against 0.5 ms, measured: v 2.7e-7, x 1.1e-8, i_a 1.1e-3, i_f 1.7e-5, v_dc 1.6e-5,
+#: e_line 4.9e-5; tolerances 4 to 9 times those
+HALVING_TOLERANCES = {"vehicle.v": 2e-6, "vehicle.x": 1e-7, "motor_1.i_a": 5e-3, "motor_1.i_f": 1e-4,
+                      "supply.v_dc": 1e-4, "supply.e_line": 2e-4}
 
 
 def test_jacobi_agrees_with_gauss_seidel(short_gs):
-    """Tolerance 1 % of each signal's largest value over 0-30 s."""
     jac = orchestrator.run("paper1", stop_time_s=30.0, algorithm="jacobi")
     assert jac.complete and short_gs.complete
-    compare(short_gs, jac, CHECKED, 1e-2)
+    compare(short_gs, jac, JACOBI_TOLERANCES)
 
 
 def test_halving_the_step_changes_little(short_gs):
-    """1e-3 s vs 5e-4 s over 0-30 s: within 1 % of each signal's largest value."""
     fine = orchestrator.run("paper1", stop_time_s=30.0, step_s=5e-4)
     assert fine.complete
-    compare(short_gs, fine, CHECKED, 1e-2)
+    compare(short_gs, fine, HALVING_TOLERANCES)
 
 
 def test_set_override_reaches_the_fmu():
@@ -387,7 +396,6 @@ def test_realistic_run_regenerates(realistic1):
     s = r.summary
     assert s["top_speed_m_s"] == pytest.approx(20.0, abs=0.5)  # 72 km/h of docs/design.md#scenarios
     assert s["energy_returned_to_line_J"] > 0.1 * s["energy_drawn_from_line_J"]
-    assert abs(s["energy_balance_residual_J"]) < 0.01 * s["energy_drawn_from_line_J"]
     assert 500.0 <= s["min_v_dc_V"] and s["max_v_dc_V"] <= 900.0
     # per-unit adhesion (decision 4): creep stays near 1 % and below lambda* = ln(a1 a2 100/(a3 100))/(100 a2)
     lam_star = (math.log(0.4048 * 201.48) - math.log(7.51)) / 201.48
@@ -472,4 +480,4 @@ def test_realistic1_line_energy_includes_the_field(realistic1):
     assert s["energy_field_from_dc_link_J"] > 0.01 * s["energy_from_line_J"]       # about 2 %
     assert s["energy_field_converter_losses_J"] == pytest.approx(
         (1 / 0.95 - 1) * s["energy_excitation_source_J"], rel=0.05)                # eta = 0.95, mostly feeding
-    assert abs(s["energy_balance_residual_relative"]) < 1e-3
+    assert abs(s["energy_balance_residual_relative"]) < ENERGY_RESIDUAL_TOLERANCE

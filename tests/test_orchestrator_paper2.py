@@ -44,10 +44,13 @@ def window(result, cond, settle_s):
     return d[(d.index >= t0 + settle_s) & (d.index < t1)]
 
 
-def test_paper2_runs_complete(paper2):
+def test_paper2_records_every_5th_step_to_30_s(paper2):
+    """30 s at 1 ms recorded every 5 steps (the scenario's decimation): rows at
+    t = 0, 0.005, ..., 30 s, 6001 of them; it starts where the scenario says."""
     assert paper2.complete, paper2.error
-    assert paper2.data.index[-1] == pytest.approx(30.0)
     assert paper2.summary["complete"] is True
+    assert paper2.data.index.to_numpy() == pytest.approx(np.arange(30_000 // 5 + 1) * 0.005, abs=1e-9)
+    assert paper2.data["vehicle.v"].iloc[0] == 10.5 and paper2.data["vehicle.omega_w"].iloc[0] == 50.0
 
 
 @pytest.mark.parametrize("cond", [0, 1, 2], ids=["dry", "wet", "low"])
@@ -100,18 +103,28 @@ def test_summary_slip_statistics(paper2):
 
 
 def test_outputs_written(paper2):
+    """The files hold the run: the Parquet table is the result's table, the CSV the
+    same numbers to the 10 significant digits it is written with, summary.json the
+    summary (and the columns' units), and the scenario's figures 14 to 18 are
+    PNGs of the drawn size."""
+    import pandas as pd
+    from orchestrator.traction.figures import FIGURE_FILES
     out = paper2.out_dir
-    for name in ("results.csv", "results.parquet", "summary.json", "fig14_wheel_vehicle_speed.png",
-                 "fig15_adhesion_coefficient.png", "fig16_control_torque.png", "fig17_slip_vs_optimal.png",
-                 "fig18_mu_lambda.png"):
-        assert (out / name).is_file(), name
     assert not (out / "INCOMPLETE").exists()
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["complete"] is True
-    import pandas as pd
+    assert {k: v for k, v in summary.items() if k != "units"} == json.loads(json.dumps(paper2.summary))
+    assert summary["units"]["vehicle.v"] == "m/s" and summary["units"]["controller.torque_ref"] == "N.m"
     back = pd.read_parquet(out / "results.parquet")
     assert list(back.columns) == list(paper2.data.columns)
-    assert len(back) == len(paper2.data)
+    assert np.array_equal(back.to_numpy(), paper2.data.to_numpy())
+    assert np.array_equal(back.index.to_numpy(), paper2.data.index.to_numpy())
+    csv = pd.read_csv(out / "results.csv", index_col=0)
+    assert list(csv.columns) == list(paper2.data.columns)
+    assert csv.to_numpy() == pytest.approx(paper2.data.to_numpy(), rel=5e-10, abs=1e-300)
+    for n in (14, 15, 16, 17, 18):
+        head = (out / FIGURE_FILES[n]).read_bytes()[:24]
+        assert head[:8] == b"\x89PNG\r\n\x1a\n", n
+        assert (int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")) == (880, 495), n
 
 
 # -- master properties ----------------------------------------------------------------------
@@ -122,28 +135,33 @@ def max_rel_diff(a, b, col):
     return float(np.max(np.abs(x[:n] - y[:n])) / np.max(np.abs(x[:n])))
 
 
+#: Jacobi against Gauss-Seidel over the 30 s, measured on these runs (max_rel_diff
+#: printed): v 3.2e-6, omega_w 3.2e-4, slip 1.8e-3, torque 6.5e-3 (its largest
+#: differences in the first milliseconds, where Jacobi feeds the controller one step
+#: older speeds); tolerances 1.5 to 3 times those
+JACOBI_TOLERANCES = {"vehicle.v": 1e-5, "vehicle.omega_w": 1e-3, "vehicle.slip": 5e-3, "controller.torque_ref": 1e-2}
+#: 1 ms against 0.5 ms at common times, measured: v 7.7e-7, omega_w 7.7e-5, slip 4.5e-4,
+#: torque 1.5e-3; tolerances 3 to 4.5 times those
+HALVING_TOLERANCES = {"vehicle.v": 3e-6, "vehicle.omega_w": 3e-4, "vehicle.slip": 2e-3, "controller.torque_ref": 5e-3}
+
+
 def test_jacobi_and_gauss_seidel_agree(paper2):
-    """Tolerance: 0.5 % of the largest value on speeds and slip, 1 % on the control
-    torque (whose largest differences are in the first milliseconds, where Jacobi
-    feeds the controller one step older speeds)."""
     jac = orchestrator.run("paper2", algorithm="jacobi")
     assert jac.complete
-    for col in ("vehicle.v", "vehicle.omega_w", "vehicle.slip"):
-        assert max_rel_diff(paper2, jac, col) < 5e-3, col
-    assert max_rel_diff(paper2, jac, "controller.torque_ref") < 1e-2
+    for col, tol in JACOBI_TOLERANCES.items():
+        assert max_rel_diff(paper2, jac, col) < tol, col
 
 
 def test_halving_the_step_changes_little(paper2):
-    """Step 1e-3 s vs 5e-4 s: within 0.5 % (speeds, slip, torque) at common times."""
     fine = orchestrator.run("paper2", step_s=5e-4, overrides=None)
     assert fine.complete
     # fine records every 5 steps of 0.5 ms: compare at the coarse run's times
     f = fine.data.reindex(paper2.data.index, method="nearest", tolerance=1e-9)
-    for col in ("vehicle.v", "vehicle.omega_w", "vehicle.slip", "controller.torque_ref"):
+    for col, tol in HALVING_TOLERANCES.items():
         x, y = paper2.data[col].to_numpy(), f[col].to_numpy()
         ok = ~np.isnan(y)
         assert ok.sum() > 0.9 * len(x)
-        assert np.max(np.abs(x[ok] - y[ok])) / np.max(np.abs(x)) < 5e-3, col
+        assert np.max(np.abs(x[ok] - y[ok])) / np.max(np.abs(x)) < tol, col
 
 
 def scenario_doc(name="paper2"):
@@ -151,7 +169,11 @@ def scenario_doc(name="paper2"):
 
 
 def test_multi_rate_controller(paper2, tmp_path):
-    """The controller communicating every 5 base steps gives the same slip story."""
+    """The controller communicating every 5 base steps gives the same slip story, and
+    its held torque differs from the single-rate run's: measured 9.8 % of the largest
+    torque (max_rel_diff printed), 6.6e-6 on v; required at least 1 % and at most
+    3e-5. (The sample-and-hold itself is checked step by step against a hand-written
+    master in test_master_reference.py.)"""
     doc = scenario_doc()
     doc["components"]["controller"]["step_multiple"] = 5
     p = tmp_path / "multirate.json"
@@ -161,11 +183,14 @@ def test_multi_rate_controller(paper2, tmp_path):
     for cond in (0, 1, 2):
         slip = window(mr, cond, settle_s=7.0)["vehicle.slip"].to_numpy()
         assert np.all(np.abs(slip - lambda_star(*TABLE1[cond])) < 0.01 * lambda_star(*TABLE1[cond]))
-    assert max_rel_diff(paper2, mr, "vehicle.v") < 5e-3
+    assert max_rel_diff(paper2, mr, "vehicle.v") < 3e-5
+    assert max_rel_diff(paper2, mr, "controller.torque_ref") > 1e-2
 
 
 def test_model_exchange_vehicle_integrated_by_the_master(paper2, tmp_path):
-    """The vehicle through its Model Exchange interface (master's RK4) agrees with CS."""
+    """The vehicle through its Model Exchange interface (master's RK4 at 0.25 ms)
+    agrees with CS (ode5 at 0.25 ms inside the 1 ms step): measured v 1.1e-13,
+    omega_w 1.3e-6, slip 2.4e-6 of their largest values; tolerances about 8 times."""
     doc = scenario_doc()
     doc["components"]["vehicle"]["interface"] = "model-exchange"
     doc["components"]["vehicle"]["solver_step_s"] = 2.5e-4
@@ -173,8 +198,8 @@ def test_model_exchange_vehicle_integrated_by_the_master(paper2, tmp_path):
     p.write_text(json.dumps(doc))
     me = orchestrator.run(p)
     assert me.complete, me.error
-    for col in ("vehicle.v", "vehicle.omega_w", "vehicle.slip"):
-        assert max_rel_diff(paper2, me, col) < 5e-3, col
+    for col, tol in (("vehicle.v", 1e-12), ("vehicle.omega_w", 1e-5), ("vehicle.slip", 2e-5)):
+        assert max_rel_diff(paper2, me, col) < tol, col
 
 
 def test_component_swap_to_a_copied_fmu(paper2, tmp_path):
@@ -255,6 +280,12 @@ def test_cli_run_failure_exit_code(tmp_path):
                                       "values": [0, 20], "to": ["vehicle.curve_radius"]}}, stop=1.0)
     assert main(["run", str(p), "--out", str(tmp_path / "o"), "--quiet"]) == 1
     assert (tmp_path / "o" / "INCOMPLETE").is_file()
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["complete"] is False and "curve_radius" in summary["error"] and "t = 0.5 s" in summary["error"]
+    import pandas as pd
+    rows = pd.read_parquet(tmp_path / "o" / "results.INCOMPLETE.parquet")
+    # recorded every 10 steps of 1 ms until the failing step at 0.5 s: 51 rows
+    assert rows.index.to_numpy() == pytest.approx(np.arange(51) * 0.01, abs=1e-9)
 
 
 def test_warning_status_is_logged_not_fatal(caplog):
@@ -266,7 +297,7 @@ def test_warning_status_is_logged_not_fatal(caplog):
     assert caplog.records[-1].name == "orchestrator.fmu.motor_1"
 
 
-def test_cli_run_builtin_by_name(tmp_path, capsys):
+def test_cli_run_builtin_by_name(paper2, tmp_path, capsys):
     from orchestrator.cli import main
     out = tmp_path / "cli"
     assert main(["run", "paper2", "--stop", "1.0", "--out", str(out), "--set", "controller.gamma1=300"]) == 0
@@ -274,6 +305,13 @@ def test_cli_run_builtin_by_name(tmp_path, capsys):
     assert (out / "fig18_mu_lambda.png").is_file()
     printed = capsys.readouterr().out
     assert "distance_m" in printed and str(out) in printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["end_time_s"] == pytest.approx(1.0)
+    # Eq 19 at t = 0, its integral term still 0: Te = -Jeqv gamma1 |e|^alpha sign(e),
+    # proportional to gamma1: 300/400 of the default run's first torque
+    import pandas as pd
+    first = pd.read_parquet(out / "results.parquet")["controller.torque_ref"].iloc[0]
+    assert first == pytest.approx(300 / 400 * paper2.data["controller.torque_ref"].iloc[0], rel=1e-12)
 
 
 def test_cli_list(capsys):

@@ -166,12 +166,15 @@ def test_slip_error_eq21_and_slip_eq5(fmu, v, omega_w):
     c.close()
 
 
-def test_slip_error_sign():
-    """Sanity of the expected values above: e > 0 exactly when the slip exceeds lambda*."""
-    lam = lambda_star(*BURCKHARDT[0])
-    for v, w in [(10.5, 50.0), (10.0, 80.0)]:
-        slip = (R0 * w - v) / v
-        assert (w - (1 + lam) * v / R0 > 0) == (slip > lam)
+@pytest.mark.parametrize("v, omega_w", [(10.5, 50.0), (10.0, 80.0)])
+def test_slip_error_is_positive_when_the_slip_exceeds_its_optimum(fmu, v, omega_w):
+    """Eq 21's sign as the controller reports it: e > 0 exactly when its slip (Eq 5)
+    exceeds lambda* (the first point is below, the second above)."""
+    c = Controller(fmu, params={"control_mode": 1}, inputs={"v": v, "omega_w": omega_w})
+    above = (R0 * omega_w - v) / v > lambda_star(*BURCKHARDT[0])
+    assert (c.get("slip_error") > 0) == above
+    assert (c.get("slip") > c.get("lambda_opt")) == above
+    c.close()
 
 
 # ---- Eq 19 ---------------------------------------------------------------------------
