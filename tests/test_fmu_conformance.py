@@ -103,11 +103,36 @@ fmi2GetBooleanStatus fmi2GetStringStatus""".split()
 
 # ---- Co-Simulation against Model Exchange ----------------------------------------
 
+#: CS (ode5) against ME (CVode, relative tolerance 1e-7), largest difference relative to
+#: each output's range over the exercise: measured at most 5.2e-6 (PowerSupply.i_line and
+#: p_line through the pre-charge; every other output below 1.4e-6; this test's err
+#: printed for each output); the tolerance is 10 times that
+CS_ME_TOLERANCE = 5e-5
+#: an output counts as moving when its range is at least this share of its largest
+#: magnitude (the smallest in the exercises: VehicleDynamics.f_resistance, 2.1e-2)
+MIN_EXCURSION = 1e-3
+#: SlipController outputs that are functions of the exercise's constant inputs only:
+#: checked against their equations instead (Table 1 dry rail, r0 = 0.34 m)
+DRY = (0.4048, 2.0148, 0.0751)
+LAMBDA_DRY = (math.log(DRY[0] * DRY[1]) - math.log(DRY[2])) / DRY[1]  # Eq 20
+
+
+def constant_outputs(model_identifier: str) -> dict[str, float]:
+    """Outputs of an exercise that cannot move, with their value from the equations."""
+    if model_identifier != "SlipController":
+        return {}
+    ins = EXERCISES["SlipController"].inputs
+    return {"lambda_opt": LAMBDA_DRY,
+            "slip_error": ins["omega_w"] - (1 + LAMBDA_DRY) * ins["v"] / 0.34}  # Eq 21
+
+
 @pytest.mark.fmu_misuse
 def test_cosimulation_and_model_exchange_agree(model_identifier, fmu_path):
     """ode5 inside the FMU (CS) and fmpy's CVode on the ME interface give the same
     trajectories: both integrate the same equations, so any disagreement beyond the
-    solvers' tolerance is a framework bug (events, state handling)."""
+    solvers' tolerance is a framework bug (events, state handling). Each output the
+    comparison covers moves during the exercise (otherwise it would compare nothing);
+    those that cannot move equal their equation's value in both."""
     path = str(fmu_path(model_identifier))
     ex = EXERCISES[model_identifier]
     from fmpy import read_model_description
@@ -117,13 +142,18 @@ def test_cosimulation_and_model_exchange_agree(model_identifier, fmu_path):
     cs = simulate_fmu(path, fmi_type="CoSimulation", step_size=ex.step, **kw)
     me = simulate_fmu(path, fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-7, **kw)
     t = cs["time"]
+    constant = constant_outputs(model_identifier)
     for name in ex.outputs:
         a = cs[name]
         b = np.interp(t, me["time"], me[name])
-        scale = max(np.max(np.abs(a)), 1e-6)
-        err = np.max(np.abs(a - b)) / scale
-        assert err < 2e-3, f"{model_identifier}.{name}: CS and ME differ by {err:.2e} (relative to max)"
-        assert np.ptp(a) > 0 or name in ("lambda_opt",), f"{name} never moved: the exercise is too weak"
+        if name in constant:
+            assert a == pytest.approx(constant[name], rel=1e-12, abs=1e-12), name
+            assert b == pytest.approx(constant[name], rel=1e-12, abs=1e-12), name
+            continue
+        excursion = np.ptp(a)
+        assert excursion >= MIN_EXCURSION * np.max(np.abs(a)), f"{name} never moved: the exercise is too weak"
+        err = np.max(np.abs(a - b)) / excursion
+        assert err < CS_ME_TOLERANCE, f"{model_identifier}.{name}: CS and ME differ by {err:.2e} of its range"
 
 
 # ---- FMU state --------------------------------------------------------------------

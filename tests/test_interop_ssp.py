@@ -377,9 +377,10 @@ def _libcosim(ssp: Path, stop: float, observe, sample_every=20):
 # Per shipped scenario: what is compared, and the largest |libcosim - orchestrator's
 # Jacobi run| allowed. Measured agreement at 1 ms (libcosim and our Jacobi master take
 # the same steps; the differences come from libcosim's times, integer nanoseconds
-# turned into doubles): paper2 identical to 1e-12 until about 9.7 s, then up to
-# 2e-4 rad/s where the slip controller sits at the adhesion peak; paper1 below 1e-8
-# in every compared variable. Bounds: about 5 times that.
+# turned into doubles): paper2 identical to 1e-12 until about 9.7 s, then 7.3e-12 m/s,
+# 4.5e-4 rad/s (where the slip controller sits at the adhesion peak) and 4.7e-6 in slip;
+# paper1 1.1e-11 m/s, 4.4e-9 V, 4.3e-8 A (i_a), 1.5e-10 A (i_f) (measured by printing
+# _diff for this test's runs). Bounds: about 10 times that, 2.2 times on paper2's omega_w.
 # realistic1 feeds track tables over vehicle.x: in the package they are a SignalSource
 # component whose position input, in a Jacobi master, is one step old, while the
 # orchestrator evaluates its native signals at the present position. So libcosim is
@@ -389,8 +390,8 @@ def _libcosim(ssp: Path, stop: float, observe, sample_every=20):
 # delay against the JSON run (measured 7.1e-4 m/s, 2.4 V, 15.3 A at the gradient
 # steps, 0.029 A; bounds about twice that).
 LIBCOSIM_TOLERANCES = {
-    "paper2": {"vehicle.v": 1e-6, "vehicle.omega_w": 1e-3, "vehicle.slip": 1e-4},
-    "paper1": {"vehicle.v": 1e-6, "supply.v_dc": 1e-4, "motor_1.i_a": 1e-4, "motor_1.i_f": 1e-6},
+    "paper2": {"vehicle.v": 1e-10, "vehicle.omega_w": 1e-3, "vehicle.slip": 5e-5},
+    "paper1": {"vehicle.v": 1e-10, "supply.v_dc": 5e-8, "motor_1.i_a": 5e-7, "motor_1.i_f": 2e-9},
     "realistic1": {"vehicle.v": 1e-9, "supply.v_dc": 2e-7, "motor_1.i_a": 5e-7, "motor_1.i_f": 1e-9},
     # realistic2 (no track tables; measured 6e-12 m/s, 6.7e-4 V, 4.8e-4 A, 9.4e-8 A)
     "realistic2": {"vehicle.v": 1e-9, "supply.v_dc": 3e-3, "motor_1.i_a": 2.5e-3, "motor_1.i_f": 5e-7},
