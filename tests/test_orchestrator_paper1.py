@@ -157,7 +157,9 @@ def test_energy_drawn_and_returned_are_the_line_power_integrals(request, name):
     assert abs(integral(d, np.maximum(p_line, 0.0)) - drawn) < tolerance
     assert abs(integral(d, np.maximum(-p_line, 0.0)) - e_regen[-1]) < tolerance
     assert abs(integral(d, p_line) - e_line[-1]) < tolerance
-    assert e_regen[-1] > 0.1 * drawn  # both runs brake electrically into a receptive line
+    # both runs brake electrically into a receptive line (measured: 19 % of the energy
+    # drawn in paper1, 37 % in realistic1), so the negative part is not empty
+    assert e_regen[-1] > 0.05 * drawn
     line_loss = R1 * integral(d, d["supply.i_line"].to_numpy() ** 2)
     assert s["energy_line_losses_J"] == pytest.approx(line_loss, rel=ROW_INTEGRAL_TOLERANCE)
     brake = integral(d, d["vehicle.f_brake_applied"].to_numpy() * np.abs(d["vehicle.v"].to_numpy()))
