@@ -253,6 +253,97 @@ def test_armature_current_comes_back_only_with_the_field(request, name):
             assert abs(d[f"{m}.i_a"].iloc[row]) <= allowed[row] + LAG_MARGIN * cap[row], (m, d.index[row])
 
 
+#: MotorGroup defaults (docs/design.md, decision 22): reversal hysteresis
+TORQUE_DEADBAND, REVERSAL_DELAY_S = 150.0, 1.0
+#: Table 1: gear ratio, wheel radius, bearing friction Bm of Eq 10
+NG, R0, BM = 6.92, 0.34, 2.0
+#: the no-slip loop mass of decision 2, m_stc + Jeqv*ng^2/r0^2 (Jeqv = 6.814 kg.m2, Eq after 10)
+M_LOOP = M_STC + 6.8144 * NG ** 2 / R0 ** 2
+#: stated: after each field reversal the armature current carries torque within this time
+CURRENT_BACK_S = 1.0
+#: |i_a| below this is "no current"; the recording interval of paper1 (decimation 20)
+NO_CURRENT_A, RECORD_DT = 1.0, 0.02
+
+
+def running_resistance_torque(v, omega_w):
+    """Per-group shaft torque that balances the running resistance on level straight
+    track: F_R of Eq 6 and 7 at the rim plus the bearing friction Bm*omega_w of Eq 10."""
+    return ((K0 + K1 * v + K2 * v ** 2) * R0 / NG + BM * omega_w) / 2
+
+
+def field_changes(data, motor):
+    """(time, new direction) of each change of the field direction (braking flag)."""
+    braking = data[f"{motor}.braking"].to_numpy() > 0.5
+    k = np.flatnonzero(np.diff(braking.astype(int))) + 1
+    return [(data.index[i], -1 if braking[i] else 1) for i in k]
+
+
+def test_paper1_reverses_the_field_only_for_the_final_braking(paper1):
+    """Issue 10: the -0.035 m/s2 of 65-145 s asks k_t*0.035 - the running resistance,
+    about 0 N.m per group, far inside the 150 N.m deadband; before, the drive gave it no
+    braking, the PI wound up until the request passed -150 N.m and the field reversed at
+    132.8 s and back at 141.2 s. With blending on the achieved torque the mechanical
+    brake gives it. The final braking, V_225/40 = 0.21 m/s2, asks
+    k_t*0.21 - the resistance = 285 N.m per group: the one reversal, soon after 225 s.
+    Each reversal follows a request beyond the deadband held for reversal_delay."""
+    d = paper1.data
+    k_t = M_LOOP * R0 / (2 * NG)
+    assert k_t * 0.035 - running_resistance_torque(5.5, 5.5 / R0) < 0.1 * TORQUE_DEADBAND
+    assert k_t * V_225 / 40 - running_resistance_torque(V_225, V_225 / R0) > 1.5 * TORQUE_DEADBAND
+    request = d["controller.torque_ref"]
+    for m in ("motor_1", "motor_2"):
+        changes = field_changes(d, m)
+        assert [direction for _, direction in changes] == [-1], (m, changes)
+        for t_change, direction in changes:
+            assert 225.0 < t_change < 225.0 + 3.0
+            # a stretch of REVERSAL_DELAY_S (less one recording interval) before the
+            # change with the request beyond the deadband in the new direction
+            before = request[(request.index >= t_change - 3.0) & (request.index <= t_change)]
+            beyond = (direction * before.to_numpy() > TORQUE_DEADBAND).astype(int)
+            edges = np.diff(np.concatenate([[0], beyond, [0]]))
+            starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+            longest = max((before.index[e] - before.index[s] for s, e in zip(starts, ends)), default=0.0)
+            assert longest >= REVERSAL_DELAY_S - RECORD_DT, (m, t_change, longest)
+
+
+def test_paper1_current_flows_after_each_reversal(paper1):
+    """After each field reversal the armature current is back (above NO_CURRENT_A)
+    within CURRENT_BACK_S, and a reversed (braking) field is never held longer than
+    that at no current while the vehicle moves (before: about 8 s at 0 A after the
+    reversal at 132.8 s, 135.6-141.2 s)."""
+    d = paper1.data
+    t = d.index.to_numpy()
+    moving = d["controller.holding"].to_numpy() < 0.5
+    for m in ("motor_1", "motor_2"):
+        i_a = d[f"{m}.i_a"].abs().to_numpy()
+        for t_change, _ in field_changes(d, m):
+            after = (t >= t_change) & (t <= t_change + CURRENT_BACK_S)
+            assert np.max(i_a[after]) > NO_CURRENT_A, (m, t_change)
+        idle = (d[f"{m}.braking"].to_numpy() > 0.5) & (i_a < NO_CURRENT_A) & moving
+        edges = np.diff(np.concatenate([[0], idle.astype(int), [0]]))
+        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+        longest = max((t[e] - t[s] for s, e in zip(starts, ends)), default=0.0)
+        assert longest <= CURRENT_BACK_S, (m, longest)
+
+
+def test_paper1_acceleration_integral_does_not_wind_up(paper1):
+    """70-145 s (after the step to -0.035 m/s2 has settled, before the curve): the
+    acceleration error stays below 0.005 m/s2, so the PI's integral holds the torque
+    the feed-forward k_t*a_ref does not cover, the running resistance (Eq 6, 7 and Bm
+    of Eq 10 as shaft torque per group), within 5 N.m (3 % of the deadband), whether
+    the motors give it (traction) or the mechanical brake does. Before, it wound from
+    +54 to -94 N.m, 169 N.m off, with errors up to 0.36 m/s2 through the reversals."""
+    w = between(paper1, 70.0, 145.0)
+    e_a = w["controller.a_ref"].to_numpy() - w["controller.a_meas"].to_numpy()
+    assert np.max(np.abs(e_a)) < 0.005
+    expected = running_resistance_torque(w["vehicle.v"].to_numpy(), w["vehicle.omega_w"].to_numpy())
+    assert np.max(np.abs(w["controller.int_accel"].to_numpy() - expected)) < 5.0
+    # the mechanical brake gave the braking, the motors none of it
+    braking = w["controller.torque_ref"].to_numpy() < 0.0
+    assert braking.any() and np.all(w["controller.f_brake_ref"].to_numpy()[braking] > 0.0)
+    assert np.all(np.abs(w["motor_1.torque"].to_numpy()[braking]) < 1.0)
+
+
 def test_realistic1_has_no_torque_dropouts(realistic1):
     """Before the fix realistic1 lost its armature current at duty 1 for 0.2-0.6 s at
     50.2 s and 147.0 s (the flux jumped as the armature reaction vanished, e_b > v_dc).

@@ -271,17 +271,24 @@ def test_super_twisting_converges_to_lambda_opt(fmu, cond, t_settle, tol):
 
 
 # ---- profile tracking ------------------------------------------------------------------
-def vehicle_cosim(fmu, profile, t_end, torque_max=None, dt=5e-3, params=None, v0=0.0):
+def vehicle_cosim(fmu, profile, t_end, torque_max=None, dt=5e-3, params=None, v0=0.0, drive=None, feed_back=True):
     """Rigid (no-slip) vehicle in Python, the no-slip limit of decision 2:
-    M_LOOP*dV/dt = 2*torque*ng/r0 - F_R - f_brake, omega_w = V/r0."""
+    M_LOOP*dV/dt = 2*torque*ng/r0 - F_R - f_brake, omega_w = V/r0. The torque is
+    torque_ref, or with drive given drive(torque_ref), the torque a drive gives for the
+    request, which is then fed back as torque_achieved (as MotorGroup.torque is) unless
+    feed_back is false (the input left unconnected)."""
     inputs = {"v_ref": profile(0.0), "v": v0, "omega_w": v0 / R0}
     if torque_max is not None:
         inputs["torque_max"] = torque_max
+    if drive is not None and feed_back:
+        inputs["torque_achieved"] = 0.0
     c = Controller(fmu, params=params or {}, inputs=inputs)
     v = v0
     rows = []
     for k in range(int(round(t_end / dt))):
         tq, fb = c.get("torque_ref"), c.get("f_brake_ref")
+        if drive is not None:
+            tq = drive(tq)
 
         def dv(vv):
             f_brake = fb * math.tanh(vv / 0.01)
@@ -293,9 +300,10 @@ def vehicle_cosim(fmu, profile, t_end, torque_max=None, dt=5e-3, params=None, v0
             k1 = dv(v); k2 = dv(v + h / 2 * k1); k3 = dv(v + h / 2 * k2); k4 = dv(v + h * k3)
             v += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         t = (k + 1) * dt
-        c.step(dt, v_ref=profile(t), v=v, omega_w=v / R0)
+        fed_back = {"torque_achieved": tq} if drive is not None and feed_back else {}
+        c.step(dt, v_ref=profile(t), v=v, omega_w=v / R0, **fed_back)
         rows.append((t, v, profile(t), c.get("torque_ref"), c.get("f_brake_ref"), c.get("a_ref"),
-                     c.get("a_meas"), c.get("blending"), c.get("holding")))
+                     c.get("a_meas"), c.get("blending"), c.get("holding"), c.get("int_accel")))
     c.close()
     return np.array(rows, dtype=float)
 
@@ -311,7 +319,7 @@ def ramp_profile(t):
 
 def test_profile_tracking_traction_and_braking(fmu):
     r = vehicle_cosim(fmu, ramp_profile, 30.0)
-    t, v, vref, tq, fb, aref, ameas, blend, hold = r.T
+    t, v, vref, tq, fb, aref, ameas, blend, hold, integral = r.T
     acc = (t > 4) & (t < 10)
     brk = (t > 19) & (t < 24.5)
     cruise = (t > 13) & (t < 15)
@@ -353,7 +361,7 @@ def test_brake_blending(fmu):
         return max(0.0, 10.0 - 1.0 * t)
 
     r = vehicle_cosim(fmu, profile, 9.0, torque_max=tmax, v0=10.0)
-    t, v, vref, tq, fb, aref, ameas, blend, hold = r.T
+    t, v, vref, tq, fb, aref, ameas, blend, hold, integral = r.T
     mid = (t > 3) & (t < 8.5)
     assert np.all(tq[mid] == -tmax)
     assert np.all(fb[mid] > 0) and np.all(blend[mid] == 1)
@@ -365,7 +373,7 @@ def test_brake_blending(fmu):
     np.testing.assert_allclose(ameas[mid], -1.0, atol=0.03)
     # the same braking without a torque limit is all electric
     r = vehicle_cosim(fmu, profile, 9.0, v0=10.0)
-    t, v, vref, tq, fb, aref, ameas, blend, hold = r.T
+    t, v, vref, tq, fb, aref, ameas, blend, hold, integral = r.T
     mid = (t > 3) & (t < 8.5)
     assert np.all(fb[mid] == 0.0) and not blend[mid].any()
     i = np.argmin(abs(t - 6.0))
@@ -392,11 +400,84 @@ def test_torque_and_brake_law_at_start(fmu, a_ref0, tmax):
     c.close()
 
 
+TORQUE_DEADBAND = 150.0  # N.m per group, MotorGroup's default (docs/design.md, decision 22)
+
+
+@pytest.mark.parametrize("achieved, tmax", [(0.0, 1e12), (-40.0, 1e12), (25.0, 1e12), (-50.0, 50.0), (None, 1e12)])
+def test_brake_law_on_the_achieved_electric_torque(fmu, achieved, tmax):
+    """Blending on the achieved electric effort (docs/design.md, decision 26), at t = 0
+    with a_ref = -0.05 m/s2, a_meas = 0: the per-group braking demand
+    T = k_t*(1 + kp_a)*a_ref = -107 N.m lies inside the drive's 150 N.m deadband. The
+    request to the drive stays clamp(T, +-torque_max); the mechanical brake gives what
+    the motors do not: (-T - max(0, -torque_achieved))*2*ng/r0 (a motor still giving
+    traction torque gives no braking); unconnected (None), the electric torque is taken
+    to be torque_ref, the split-range blending at -torque_max."""
+    kt = M_LOOP * R0 / (2 * NG)
+    demand = kt * (1.0 + 0.3) * -0.05
+    assert -TORQUE_DEADBAND < demand < 0.0
+    inputs = {"v_ref": 10.0, "v": 10.0, "omega_w": 10.0 / R0, "torque_max": tmax}
+    if achieved is not None:
+        inputs["torque_achieved"] = achieved
+    c = Controller(fmu, params={"x_aref": -0.05}, inputs=inputs)
+    request = max(-tmax, min(tmax, demand))
+    electric = max(0.0, -(request if achieved is None else achieved))
+    assert c.get("torque_demand") == pytest.approx(demand, rel=1e-12)
+    assert c.get("torque_ref") == pytest.approx(request, rel=1e-12)
+    assert c.get("f_brake_ref") == pytest.approx((-demand - electric) * 2 * NG / R0, rel=1e-12)
+    c.close()
+
+
+def test_mechanical_brake_is_capped_at_f_brake_max(fmu):
+    """a_ref = -1.5 m/s2 with no electric braking achieved: the demand,
+    k_t*1.3*1.5*2*ng/r0 = 130 kN at the rim, is more than f_brake_max = 120 kN."""
+    kt = M_LOOP * R0 / (2 * NG)
+    assert kt * 1.3 * 1.5 * 2 * NG / R0 > 1.2e5
+    c = Controller(fmu, params={"x_aref": -1.5},
+                   inputs={"v_ref": 10.0, "v": 10.0, "omega_w": 10.0 / R0, "torque_achieved": 0.0})
+    assert c.get("f_brake_ref") == pytest.approx(1.2e5, rel=1e-12)
+    c.close()
+
+
+def no_electric_braking(torque_ref):
+    """A drive whose field stays in the motoring direction for a braking request inside
+    its deadband: it gives the traction asked for and no braking torque."""
+    return max(0.0, torque_ref)
+
+
+def test_braking_inside_the_deadband_is_mechanical_without_windup(fmu):
+    """Slowing at -0.1 m/s2 from 10 m/s: the braking effort this asks beyond the running
+    resistance, (M_LOOP*0.1 - F_R)*r0/(2*ng) = 115 N.m per group at 10 m/s, is inside the
+    deadband, so the drive gives none of it (torque_achieved = 0). The mechanical brake
+    gives all of it, f = M_LOOP*0.1 - F_R(V), the speed follows the profile, and the
+    acceleration PI's integral holds the running resistance F_R*r0/(2*ng) (the torque
+    the feed-forward does not cover) instead of winding up. The same drive with
+    torque_achieved unconnected (the controller believes its request is given) gets no
+    braking: the vehicle only coasts and the integral winds past the deadband."""
+    def profile(t):
+        return max(0.0, 10.0 - 0.1 * t)
+
+    assert (M_LOOP * 0.1 - f_resistance(10.0)) * R0 / (2 * NG) < TORQUE_DEADBAND
+    r = vehicle_cosim(fmu, profile, 20.0, v0=10.0, drive=no_electric_braking)
+    t, v, vref, tq, fb, aref, ameas, blend, hold, integral = r.T
+    mid = (t > 5.0) & (t < 20.0)  # the reference filters and the speed loop have settled
+    assert np.all(tq[mid] < 0.0) and np.all(tq[mid] > -TORQUE_DEADBAND)  # the request, left inside the deadband
+    np.testing.assert_allclose(fb[mid], M_LOOP * 0.1 - f_resistance(v[mid]), rtol=0.01)
+    assert np.max(np.abs(v[mid] - vref[mid])) < 0.02
+    np.testing.assert_allclose(integral[mid], f_resistance(v[mid]) * R0 / (2 * NG), rtol=0.01)
+    assert not blend.any()
+
+    r = vehicle_cosim(fmu, profile, 20.0, v0=10.0, drive=no_electric_braking, feed_back=False)
+    t, v, vref, tq, fb, aref, ameas, blend, hold, integral = r.T
+    assert np.all(fb == 0.0)
+    assert v[-1] - vref[-1] > 0.3
+    assert integral[-1] < -TORQUE_DEADBAND
+
+
 def test_traction_limited_by_torque_max(fmu):
     """A traction demand above torque_max is limited to it (with anti-windup: the
     torque leaves the limit as soon as the demand drops below it)."""
     r = vehicle_cosim(fmu, lambda t: min(1.0 * t, 3.0), 12.0, torque_max=1000.0)
-    t, v, vref, tq, fb, aref, ameas, blend, hold = r.T
+    t, v, vref, tq, fb, aref, ameas, blend, hold, integral = r.T
     assert np.all(tq[(t > 0.5) & (t < 2.5)] == 1000.0)
     # a = (2*1000*ng/r0 - F_R)/M_LOOP, slower than the 1 m/s2 asked
     i = np.argmin(abs(t - 2.0))

@@ -232,13 +232,19 @@ void model_calculate(ModelData *m) {
         duty = clamp(1.0 + va_u / v_div, 0.0, 1.0);
         va_avg = -(1.0 - duty) * m->v_dc;
     }
+    m->der_x_current = m->ki_current * err_a + (m->ki_current / m->kp_current) * (va_avg - va_u);
     if (m->in.phase != REVERSAL_RUNNING) {
         /* Reversal sequence: the GTO is kept off; the current decays through the
-         * diodes (zeroing) and stays blocked while the field reverses. */
+         * diodes (zeroing) and stays blocked while the field reverses. The current PI
+         * has nothing to act on meanwhile: its integrator is bled to zero at the loop's
+         * own rate instead of winding to the blocked voltage, so the current is
+         * re-established from the e_b feed-forward at the loop's bandwidth (wound to
+         * -v_dc, it held the chopper off for 0.3 s after a reversal at 16 m/s;
+         * docs/design.md, decision 18). */
         duty = 0.0;
         va_avg = dir > 0 ? 0.0 : -m->v_dc;
+        m->der_x_current = -PI_2 * m->f_current * m->x_current;
     }
-    m->der_x_current = m->ki_current * err_a + (m->ki_current / m->kp_current) * (va_avg - va_u);
 
     /* Chopper: averaged (decision 11) or switched. */
     if (m->pwm) {

@@ -4,11 +4,14 @@
  *   a_ref  = lowpass(sat(d/dt lowpass(v_ref) + kp_v*(v_ref - v)))  speed profile -> acceleration
  *   a_meas = d/dt lowpass2(r0*omega_w)                        "derivative after a low-pass filter"
  *   T_dem  = k_t*(ff_gain*a_ref + kp_a*(a_ref - a_meas)) + I  PI to torque, k_t = m_loop*r0/(2*ng)
- *   electric torque_ref = clamp(T_dem, +-torque_max); what the braking demand asks beyond
- *   -torque_max goes to the mechanical brake, f_brake_ref = (-torque_max - T_dem)*2*ng/r0:
- *   the electric torque stays at its limit while the mechanical brake, driven by the same
- *   acceleration-error PI, gives the rest (split-range blending). At standstill with
- *   v_ref = 0 the vehicle is held by the mechanical brake.
+ *   electric torque_ref = clamp(T_dem, +-torque_max); the mechanical brake gives the
+ *   braking demand the motors do not give now, f_brake_ref = (-T_dem - B_el)*2*ng/r0 with
+ *   B_el = max(0, -torque_achieved) the electric braking achieved (MotorGroup.torque):
+ *   beyond -torque_max the electric torque stays at its limit while the mechanical brake,
+ *   driven by the same acceleration-error PI, gives the rest (split-range blending); inside
+ *   the drive's torque deadband and during a field reversal it gives all of it (blending
+ *   on the achieved effort, docs/design.md, decision 26). At standstill with v_ref = 0
+ *   the vehicle is held by the mechanical brake.
  *
  * control_mode 1, pure slip control (section 2.3, scenario 2):
  *   e  = omega_w - (1 + lambda*)*V/r0                                        Eq 21
@@ -77,10 +80,19 @@ static double st_torque(const ModelData *m, double *d_int) {
     return m->Jeqv * (-m->gamma1 * pow(fabs(e), m->alpha) * sgn(e)) + m->int_st;
 }
 
+/* Braking torque [N.m per group, >= 0] the motors give now: from the torque_achieved
+ * input (MotorGroup.torque), or, while it is unconnected (its start value), the request
+ * torque_ref itself, which makes the blending the split-range blending at -torque_max
+ * of before (docs/design.md, decision 26). */
+static double electric_braking(const ModelData *m) {
+    const double achieved = m->torque_achieved >= NO_LIMIT ? m->torque_ref : m->torque_achieved;
+    return fmax(0.0, -achieved);
+}
+
 static void profile_tracking(ModelData *m, int slip_guard) {
     const double k_t = torque_per_accel(m);          /* N.m per m/s2, per group */
     const double t_to_f = 2.0 * m->ng / m->r0;       /* per-group torque -> rim force */
-    double e_a, t_dem, t_sat;
+    double e_a, t_dem, t_sat, t_applied;
 
     e_a = m->a_ref - m->a_meas;
 
@@ -99,10 +111,23 @@ static void profile_tracking(ModelData *m, int slip_guard) {
      * (electric braking limit) plus the mechanical brake's f_brake_max. */
     t_sat = clamp(t_dem, -m->torque_max - m->f_brake_max / t_to_f, m->torque_max);
     m->torque_demand = t_dem;
-    /* Blending: the electric torque is held at -torque_max, the mechanical brake
-     * takes the braking demand beyond it (end of section 2.2). */
+    /* The request to the drive: the demand within what it can give now. */
     m->torque_ref = clamp(t_sat, -m->torque_max, m->torque_max);
-    m->f_brake_ref = fmax(0.0, (-m->torque_max - t_sat) * t_to_f);
+    t_applied = t_sat;
+    m->f_brake_ref = 0.0;
+    if (t_sat < 0.0) {
+        /* Blending on the achieved electric effort (end of section 2.2; docs/design.md,
+         * decision 26): the mechanical brake gives the braking demand the motors do not
+         * give now: beyond -torque_max, inside the drive's torque deadband (decision 22:
+         * the field is not reversed for it), during the reversal delay and the reversal
+         * itself. When even f_brake_max falls short, the anti-windup sees what electric
+         * and mechanical braking actually give. In traction nothing substitutes: the
+         * demand may grow until the drive reverses its field back to motoring. */
+        const double e_brake = electric_braking(m);
+        const double f_needed = fmax(0.0, -t_sat - e_brake) * t_to_f;
+        m->f_brake_ref = fmin(f_needed, m->f_brake_max);
+        if (f_needed > m->f_brake_max) t_applied = -(e_brake + m->f_brake_max / t_to_f);
+    }
     if (slip_guard) {
         /* The Eq 19 torque as a reduction of the traction torque (never an increase,
          * never below 0): it acts once the slip passes lambda* (e > 0) and its
@@ -111,7 +136,7 @@ static void profile_tracking(ModelData *m, int slip_guard) {
         const double reduction = fmin(0.0, 0.5 * st_torque(m, &d_int));
         if (m->torque_ref > 0.0) {
             m->torque_ref = fmax(0.0, m->torque_ref + reduction);
-            t_sat = m->torque_ref;
+            t_applied = m->torque_ref;
             m->der_int_st = (m->int_st >= 0.0 && d_int > 0.0) ? -m->k_aw * m->int_st : d_int;
         } else {
             m->der_int_st = -m->k_aw * m->int_st; /* no protection when braking: bleed */
@@ -119,8 +144,8 @@ static void profile_tracking(ModelData *m, int slip_guard) {
     } else {
         m->der_int_st = 0.0; /* idle */
     }
-    /* Back-calculation anti-windup (against the torque actually asked). */
-    m->der_int_accel = k_t * m->ki_a * e_a + m->k_aw * (t_sat - t_dem);
+    /* Back-calculation anti-windup (against the effort electric plus mechanical give). */
+    m->der_int_accel = k_t * m->ki_a * e_a + m->k_aw * (t_applied - t_dem);
 }
 
 static void slip_control(ModelData *m) {

@@ -31,6 +31,7 @@
     X(T_REAL, omega_w, C_INPUT, V_CONTINUOUS, I_NONE, 0, -INF, INF, "rad/s", "Angular speed of the (equivalent) motored wheelset") \
     X(T_INTEGER, rail_condition, C_INPUT, V_DISCRETE, I_NONE, 0, 0, 2, "", "Wheel-rail contact condition selecting the Burckhardt parameters for lambda_opt (Table 1): 0 dry, 1 wet, 2 low adhesion") \
     X(T_REAL, torque_max, C_INPUT, V_CONTINUOUS, I_NONE, NO_LIMIT, 0, INF, "N.m", "Torque one motor group can give now, in traction and in electric braking (MotorGroup.torque_max); the start value 1e12 means no limit (unconnected)") \
+    X(T_REAL, torque_achieved, C_INPUT, V_CONTINUOUS, I_NONE, NO_LIMIT, -INF, INF, "N.m", "Electromagnetic torque one motor group gives now (MotorGroup.torque; negative = electric braking), for blending on the achieved electric effort (control_mode 0 and 2): the mechanical brake gives the braking demand the motors do not give now (inside the torque deadband, during a field reversal), docs/design.md, decision 26; the start value 1e12 means unconnected: the electric torque is taken to equal torque_ref") \
     /* ---- options ---- */ \
     X(T_INTEGER, control_mode, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 2, "", "0 = speed-profile tracking with brake blending (scenario 1); 1 = pure slip control, Eq 19 torque applied directly (scenario 2, decision 15); 2 = profile tracking whose traction torque is reduced by the Eq 19 torque once the slip passes lambda* (slip protection, not in the paper)") \
     X(T_INTEGER, adhesion_variant, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 1, "", "Burckhardt curve for lambda_opt (decision 4), as VehicleDynamics.adhesion_variant: 0 = Table 1 literal (lambda* about 1.18); 1 = per-unit, alpha2 and alpha3 times 100 (lambda* about 0.012)") \
@@ -82,7 +83,7 @@
     X(T_REAL, x_vw2, C_LOCAL, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "m/s", "Wheel-speed-based linear speed after the second low-pass filter, minus r0*omega_w at initialization (state)") \
     /* ---- outputs ---- */ \
     X(T_REAL, torque_ref, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "N.m", "Torque reference of each motor group (the same for both; negative = electric braking); the wheelset torque is 2*torque_ref") \
-    X(T_REAL, f_brake_ref, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, 0, INF, "N", "Mechanical brake force reference (>= 0): blending beyond the electric limit, or the standstill hold") \
+    X(T_REAL, f_brake_ref, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, 0, INF, "N", "Mechanical brake force reference (>= 0): the braking demand the motors do not give now (beyond torque_max, inside the drive's torque deadband, during a field reversal; blending on torque_achieved), at most f_brake_max, or the standstill hold") \
     X(T_REAL, a_ref, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "m/s2", "Acceleration reference: filtered slope of v_ref plus kp_v*(v_ref - v), limited to a_ref_min..a_ref_max and low-pass filtered (tau_aref)") \
     X(T_REAL, a_meas, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "m/s2", "Measured acceleration: derivative of r0*omega_w after two low-pass filters (tau_meas)") \
     X(T_REAL, lambda_opt, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "1", "Optimal slip lambda* of the current rail condition and adhesion variant (Eq 20; 0 if the curve has no interior maximum)") \
