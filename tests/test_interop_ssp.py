@@ -392,9 +392,17 @@ LIBCOSIM_TOLERANCES = {
     "paper2": {"vehicle.v": 1e-6, "vehicle.omega_w": 1e-3, "vehicle.slip": 1e-4},
     "paper1": {"vehicle.v": 1e-6, "supply.v_dc": 1e-4, "motor_1.i_a": 1e-4, "motor_1.i_f": 1e-6},
     "realistic1": {"vehicle.v": 1e-9, "supply.v_dc": 2e-7, "motor_1.i_a": 5e-7, "motor_1.i_f": 1e-9},
-    # realistic2 (no track tables; measured 6e-12 m/s, 6.7e-4 V, 4.8e-4 A, 9.4e-8 A)
-    "realistic2": {"vehicle.v": 1e-9, "supply.v_dc": 3e-3, "motor_1.i_a": 2.5e-3, "motor_1.i_f": 5e-7},
+    # realistic2 (no track tables): identical to 2e-11 until 7 s (REALISTIC2_EARLY);
+    # from there, in field weakening at a duty above 0.9, the 1 ms Jacobi coupling of
+    # PowerSupply and MotorGroup (each sees the other's output one step old) settles
+    # into a limit cycle of about +-8 V and +-8 A that Gauss-Seidel does not have, and
+    # libcosim's rounded times shift its phase: measured over the whole run 3.4e-7 m/s,
+    # 17.5 V, 15.0 A, 2.4e-3 A; bounds about twice that
+    "realistic2": {"vehicle.v": 1e-6, "supply.v_dc": 35.0, "motor_1.i_a": 30.0, "motor_1.i_f": 5e-3},
 }
+#: realistic2 before the Jacobi limit cycle starts: (until [s], bounds); measured
+#: 4e-13 m/s, 2.2e-11 V, 1.5e-11 A, 0 A
+REALISTIC2_EARLY = (7.0, {"vehicle.v": 1e-9, "supply.v_dc": 1e-8, "motor_1.i_a": 1e-8, "motor_1.i_f": 1e-9})
 REALISTIC1_VS_NATIVE = {"vehicle.v": 1.5e-3, "supply.v_dc": 5.0, "motor_1.i_a": 30.0, "motor_1.i_f": 0.06}
 
 
@@ -423,6 +431,12 @@ def test_shipped_scenario_in_libcosim_as_exported(name, out):
         reference = run(load_ssp(ssp, signal_sources="fmu"), algorithm="jacobi", step_s=STEP, plots=False).data
     d = _diff(res, reference, list(tolerances))
     assert all(d[k] < tol for k, tol in tolerances.items()), d
+    if name == "realistic2":
+        until, bounds = REALISTIC2_EARLY
+        keep = sum(t < until for t in res["time"])
+        early = _diff({"time": res["time"][:keep], "values": {k: v[:keep] for k, v in res["values"].items()}},
+                      reference, list(bounds))
+        assert all(early[k] < tol for k, tol in bounds.items()), early
     if name == "paper2":
         early = _diff({"time": [t for t in res["time"] if t < 9.5],
                        "values": {k: v[:sum(t < 9.5 for t in res["time"])] for k, v in res["values"].items()}},
@@ -434,13 +448,13 @@ def test_shipped_scenario_in_libcosim_as_exported(name, out):
         assert res["values"]["vehicle.omega_w"][-1] > 100
         assert 30.0 < res["values"]["vehicle.v"][-1] < 38.0
     else:
-        # the field established from the start (paper1, realistic1: i_f = uf/Rf, Table 1:
-        # 267 V / 11.72 Ohm; realistic2: weakened to 6.97 A for its 10.5 m/s start)
-        # (realistic2's field is not held by a saturated source: by the first sample it
-        # has moved 0.03 A towards the field-weakening reference)
-        i_f_start, moved = (6.97, 0.1) if name == "realistic2" else (267.0 / 11.72, 1e-3)
-        assert res["values"]["motor_1.i_f"][0] == pytest.approx(i_f_start, abs=moved)
-        assert max(res["values"]["vehicle.v"]) > 8.0  # the paper's top speed about 8.3 m/s; realistic 17-20 m/s
+        # the field established from the start (i_f = uf/Rf, Table 1: 267 V / 11.72 Ohm;
+        # realistic2 too: at its 1.5 m/s start the full field is within the voltage margin)
+        assert res["values"]["motor_1.i_f"][0] == pytest.approx(267.0 / 11.72, abs=1e-3)
+        # the paper's top speed about 8.3 m/s; realistic1 20 m/s; realistic2 6.5 m/s when
+        # the rail turns low at 10 s (its scenario description)
+        top_speed = 6.0 if name == "realistic2" else 8.0
+        assert max(res["values"]["vehicle.v"]) > top_speed
 
 
 # ---- (b) fmpy's SSP support --------------------------------------------------------------
