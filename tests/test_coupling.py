@@ -270,10 +270,11 @@ def test_step_control_agrees_with_the_fixed_1e4_run_at_a_fraction_of_its_steps(f
 
 
 def test_error_control_shrinks_the_step_at_the_field_reversal_and_grows_it_in_cruise():
-    """paper1 to 140 s: cruise at 8.3 m/s from 50 to 65 s, the field reversal for the
-    first electric braking after 130 s (motor_1.reversal_phase leaves 0; the reversal
-    waits for a braking demand past the deadband that lasts reversal_delay)."""
-    result = api.run(_controlled(140.0, {"method": "error", "tolerance": 1e-2}), plots=False)
+    """paper1 to 232 s: cruise at 8.3 m/s from 50 to 65 s, and its one field reversal,
+    for the final braking from 225 s (motor_1.reversal_phase leaves 0; the reversal
+    waits for a braking demand past the deadband that lasts reversal_delay; the
+    smaller braking of 65-145 s is the mechanical brake's, docs/design.md, decision 26)."""
+    result = api.run(_controlled(232.0, {"method": "error", "tolerance": 1e-2}), plots=False)
     assert result.complete, result.error
     data = result.data
     step, phase = data["master.step_s"], data["motor_1.reversal_phase"]
