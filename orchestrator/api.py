@@ -13,9 +13,10 @@ import os
 import tempfile
 from pathlib import Path
 
-from .adapters import FmuFactory
-from .errors import FMULoadError, ScenarioError
+from .adapters import FmuFactory, InstanceFactory
+from .errors import ScenarioError
 from .master import Master
+from .preflight import check_in_fmus
 from .report import read_manifest, write_run_report
 from .results import Result, build_dataframe, run_summary, write_results
 from .exchange import build_layout
@@ -42,13 +43,13 @@ def load(scenario: str | Path | dict | Scenario, overrides: list[str] | dict | N
             # a private folder per load, removed by release() (or at exit)
             unpack_dir = private_unpack_dir()
             try:
-                sc = scenario_from_document(load_ssp(path, unpack_dir=unpack_dir), path, overrides, algorithm,
-                                            step_s, stop_time_s)
+                loaded = scenario_from_document(load_ssp(path, unpack_dir=unpack_dir), path, overrides, algorithm,
+                                                step_s, stop_time_s)
             except BaseException:
                 remove_unpack_dir(unpack_dir)
                 raise
-            sc.temporary_dirs.append(unpack_dir)
-            return sc
+            loaded.temporary_dirs.append(unpack_dir)
+            return loaded
     return load_scenario(scenario, overrides=overrides, algorithm=algorithm, step_s=step_s,
                          stop_time_s=stop_time_s)
 
@@ -65,25 +66,28 @@ def prepare(scenario: str | Path | dict | Scenario, overrides: list[str] | dict 
             stop_time_s: float | None = None) -> System:
     """Load a scenario and check it against its FMUs; raises ScenarioError. An
     ``.ssp`` stays unpacked until :func:`release` (``release(system.scenario)``) or exit."""
-    sc = load(scenario, overrides, algorithm, step_s, stop_time_s)
+    loaded = load(scenario, overrides, algorithm, step_s, stop_time_s)
     try:
-        return build_system(sc)
+        return build_system(loaded)
     except BaseException:
-        release(sc)
+        release(loaded)
         raise
 
 
-def check_loadable(system: System) -> None:
-    """Load each FMU's binary, instantiate it and free it: a binary that cannot be
-    loaded (missing, truncated, for another platform) or that refuses to instantiate
-    (a GUID that does not match) raises ScenarioError naming the component."""
-    for name, comp in system.components.items():
-        factory = FmuFactory(start_s=system.scenario.start_time_s)
-        try:
-            factory.open(comp).free()
-        except FMULoadError as e:
-            raise ScenarioError(system.scenario.path, f"$.components.{name}.fmu", f"{e.what}: {e.problem}") from None
-        finally:
+def check_loadable(system: System, factory: InstanceFactory | None = None) -> None:
+    """Load each FMU's binary and try the scenario on it before anything runs
+    (:func:`orchestrator.preflight.check_in_fmus`): a binary that cannot be loaded
+    (missing, truncated, for another platform) or that refuses to instantiate (a GUID
+    that does not match), and a parameter, start value or signal value the model
+    refuses, raise ScenarioError naming the component, the variable and the JSON path.
+    ``factory``: the run's, so the FMUs are unpacked once (default: a new one, closed
+    afterwards)."""
+    own = factory is None
+    factory = factory or FmuFactory(start_s=system.scenario.start_time_s)
+    try:
+        check_in_fmus(system, factory)
+    finally:
+        if own:
             factory.close()
 
 
@@ -91,7 +95,8 @@ def validate(scenario: str | Path | dict, overrides: list[str] | dict | None = N
              algorithm: str | None = None, step_s: float | None = None,
              stop_time_s: float | None = None) -> list[str]:
     """Check a scenario without running it: against the schema, its FMUs' model
-    descriptions, the size of the run, and that every FMU loads and instantiates.
+    descriptions, the size of the run, and that every FMU loads, instantiates and
+    accepts the scenario's settings and signal values (:func:`check_loadable`).
     Returns the warnings (e.g. unconnected inputs); raises
     :class:`~orchestrator.errors.ScenarioError` on the first error."""
     system = prepare(scenario, overrides, algorithm, step_s, stop_time_s)
@@ -149,7 +154,8 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
         snapshot_file: str | Path | None = None, from_snapshot: str | Path | None = None) -> Result:
     """Run a scenario (a built-in name such as ``"paper1"``, a path, or a dict).
 
-    Everything is checked first: a bad scenario or an output folder that cannot be
+    Everything is checked first: a bad scenario (also one whose settings or signal
+    values an FMU refuses, :func:`check_loadable`) or an output folder that cannot be
     written raises ScenarioError and writes nothing. With ``out_dir``, the table (CSV,
     Parquet), ``summary.json``, the plots and the report are written there, after the
     files of an earlier run in that folder are removed. A run that stops early (FMU
@@ -178,9 +184,8 @@ def _snapshot_restore(system: System, snapshot_at_s: float | None, snapshot_file
                       from_snapshot: str | Path | None) -> tuple | None:
     """Check the snapshot options against the system (ScenarioError before anything
     runs); returns the snapshot to continue from and what its fork changes, or None."""
-    sc = system.scenario
     if (snapshot_at_s is None) != (snapshot_file is None):
-        raise ScenarioError(sc.path, "--snapshot-at", "a snapshot needs both its time and its file")
+        raise ScenarioError(system.scenario.path, "--snapshot-at", "a snapshot needs both its time and its file")
     if snapshot_at_s is not None:
         snapshot_step(system, snapshot_at_s, "--snapshot-at")
     if from_snapshot is None:
@@ -192,20 +197,26 @@ def _snapshot_restore(system: System, snapshot_at_s: float | None, snapshot_file
 def _run_system(system: System, out_dir: Path | None, plots: bool, progress: bool, timing: bool,
                 fmu_logging: bool, engine: str, snapshot_at_s: float | None, snapshot_file: str | Path | None,
                 restore: tuple | None) -> Result:
-    sc = system.scenario
-    if out_dir is not None:
-        check_out_dir(out_dir, sc.path)
-    data = Master(system, logging_on=fmu_logging).run(progress=progress, timing=timing, engine=engine,
-                                                      snapshot_at_s=snapshot_at_s,
-                                                      snapshot_file=snapshot_file, restore=restore)
+    scenario = system.scenario
+    # the check and the run share one factory: each FMU is unpacked once
+    factory = FmuFactory(fmu_logging, scenario.start_time_s)
+    try:
+        check_loadable(system, factory)
+        if out_dir is not None:
+            check_out_dir(out_dir, scenario.path)
+        data = Master(system, logging_on=fmu_logging, factory=factory).run(
+            progress=progress, timing=timing, engine=engine, snapshot_at_s=snapshot_at_s,
+            snapshot_file=snapshot_file, restore=restore)
+    finally:
+        factory.close()
     df = build_dataframe(data)
     params = parameter_values(system)
-    summary = run_summary(data, sc.name, sc.method, sc.step_s)
+    summary = run_summary(data, scenario.name, scenario.method, scenario.step_s)
     summary.update(traction_kpis(df, params))
     summary["engine"] = data.engine
     if timing:
         summary["fmu_step_time_s"] = data.fmu_step_time_s
-    result = Result(scenario=sc.name, data=df, summary=summary, complete=data.complete,
+    result = Result(scenario=scenario.name, data=df, summary=summary, complete=data.complete,
                     error=data.error, warnings=list(system.warnings), units=data.units,
                     interrupted_by=data.interrupted_by)
     if out_dir is not None:

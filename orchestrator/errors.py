@@ -28,10 +28,12 @@ class ScenarioError(Exception):
 
 
 class SimulationError(RuntimeError):
-    """The run stopped: names the component, the variable or FMI call, and the time."""
+    """The run stopped: names the component, the variable or FMI call, and the time;
+    ``variable`` is the variable's name when setting one was refused."""
 
-    def __init__(self, component: str, what: str, time_s: float, problem: str):
+    def __init__(self, component: str, what: str, time_s: float, problem: str, variable: str | None = None):
         self.component, self.what, self.time_s, self.problem = component, what, time_s, problem
+        self.variable = variable
         super().__init__(f"{component}: {what} at t = {time_s:.6g} s: {problem}")
 
 

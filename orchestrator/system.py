@@ -43,6 +43,8 @@ class Component:
     feedthrough: dict[str, set[str]]
     #: (variable, value) set before initialization, parameters and start values
     settings: list[tuple[Variable, Any]] = field(default_factory=list)
+    #: variable name -> where its setting comes from (JSON path, or the --set option)
+    setting_paths: dict[str, str] = field(default_factory=dict)
 
     @property
     def step_multiple(self) -> int:
@@ -233,6 +235,7 @@ def _collect_settings(comp: Component, file: Path) -> None:
             where = "parameters" if can == "parameter" else "start_values"
             raise ScenarioError(file, jp, f"{var.ref} is not a {asked} (causality {var.causality}); put it under {where}")
         settings[name] = (var, _check_value_type(var, value, file, jp))
+        comp.setting_paths[name] = jp
     comp.settings = list(settings.values())
 
 

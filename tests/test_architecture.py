@@ -28,7 +28,8 @@ LAYERS = [
     ["signals", "ssp."],                             # signal tables; SSP reader and writer
     ["adapters.", "iterative", "extrapolation", "stepcontrol", "snapshot"],  # FMI adapters; iterative coupling;
                                                      # input slopes; step control; system snapshots
-    ["native."],                                     # the compiled stepping engine (over adapters' FMI calls)
+    ["native.", "preflight"],                        # the compiled stepping engine (over adapters' FMI calls);
+                                                     # the scenario tried on each FMU before a run
     ["master"],                                      # initialize and step
     ["report."],                                     # the HTML report of a run's folder
     ["api"],                                         # ties everything together

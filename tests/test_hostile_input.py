@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import signal
 import subprocess
@@ -276,6 +277,119 @@ def test_integer_widths_and_enumeration_items():
     assert "not one of the values" in range_problem(variable("Enumeration", (1, 2, 5)), 3)
 
 
+# ---- values the model refuses although its description allows them -------------------
+# (checked before the run: each FMU is given the scenario's settings and signal values)
+
+#: Eq 9 (Roeckl) below the switch radius: F_curve = Cr1/(R - Cr2) with Cr2 = 30 m; a
+#: radius of 0 is straight track (docs/design.md, decision 6)
+ROECKL_CR2_SMALL_M = 30.0
+#: Table 1: alpha of Eq 19
+TABLE1_ALPHA = 0.6
+
+
+def curve_signal(**table) -> dict:
+    return {"type": "time_table", "unit": "m", "interpolation": "step", "to": ["vehicle.curve_radius"], **table}
+
+
+@pytest.mark.parametrize("command", ["run", "validate"])
+def test_a_curve_radius_inside_roeckls_pole_in_a_table_is_refused_before_running(command, tmp_path, capsys):
+    """paper1 with a 10 m curve from t = 50 s: 10 m lies between 0 (straight) and Cr2
+    (Eq 9), which VehicleDynamics refuses when it is set. The table's breakpoint is
+    tried before the run, so the 50 s are not simulated to find it."""
+    radius = 10.0
+    assert 0 < radius <= ROECKL_CR2_SMALL_M
+    doc = scenario_doc("paper1")
+    doc["signals"]["curve"] = curve_signal(time_s=[0, 50, 60], values=[0, radius, 0])
+    out = tmp_path / "out"
+    extra = ["--out", str(out)] if command == "run" else []
+    line = refused([command, str(write_json(tmp_path, doc))] + extra, capsys)
+    assert ": $.signals.curve.values[1]: vehicle (VehicleDynamics.fmu)" in line, line
+    assert f"curve_radius = {radius:g} m (at t = 50 s)" in line, line
+    assert f"exceed Cr2 = {ROECKL_CR2_SMALL_M:g} m of Eq 9" in line, line  # the FMU's own message
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("signal, where", [
+    # from straight track, a linear table passes through every radius up to 60 m
+    (curve_signal(interpolation="linear", time_s=[0, 145], values=[0, 60]), "$.signals.curve.values[0]"),
+    (curve_signal(interpolation="linear", time_s=[0, 145], values=[60, 0]), "$.signals.curve.values[1]"),
+    ({"type": "constant", "unit": "m", "value": 20.0, "to": ["vehicle.curve_radius"]}, "$.signals.curve.value"),
+    ({"type": "track_table", "position": "vehicle.x", "unit": "m", "interpolation": "step",
+      "position_m": [0, 100], "values": [0, 1e-300], "to": ["vehicle.curve_radius"]}, "$.signals.curve.values[1]"),
+])
+def test_every_radius_a_curve_signal_can_feed_is_tried_before_running(signal, where, tmp_path, capsys):
+    doc = scenario_doc("paper1")
+    doc["signals"]["curve"] = signal
+    line = refused(["validate", str(write_json(tmp_path, doc))], capsys)
+    assert f": {where}: vehicle (VehicleDynamics.fmu) refuses curve_radius" in line, line
+    assert f"exceed Cr2 = {ROECKL_CR2_SMALL_M:g} m of Eq 9" in line, line
+    if signal["type"] == "time_table":
+        assert "linear segment" in line, line
+
+
+def test_radii_the_model_accepts_pass_the_check(tmp_path):
+    """Straight track and a linear table between radii above Cr2 (Eq 9) are fine."""
+    doc = scenario_doc("paper1")
+    doc["signals"]["curve"] = curve_signal(interpolation="linear", time_s=[0, 100, 145],
+                                           values=[ROECKL_CR2_SMALL_M + 5, 60, 1000])
+    validate(doc)
+
+
+@pytest.mark.parametrize("component, fmu, name", [
+    ("vehicle", "VehicleDynamics", "v_start"), ("vehicle", "VehicleDynamics", "omega_w_start"),
+    ("motor_1", "MotorGroup", "i_a_start"), ("motor_1", "MotorGroup", "i_f_start"),
+    ("supply", "PowerSupply", "v_dc_start"), ("supply", "PowerSupply", "i_line_start"),
+])
+def test_a_1e308_start_value_is_refused_by_its_declared_range(component, fmu, name, tmp_path, capsys):
+    """Initial conditions declare finite physical bounds (docs/design.md, decision 26),
+    so 1e308 is refused by the declared max, not by an overflow in the first steps."""
+    low, high = (float(x) for x in declared(fmu, name))
+    assert math.isfinite(low) and math.isfinite(high) and high < 1e308
+    doc = scenario_doc("paper1")
+    doc["components"][component]["parameters"] = {name: 1e308}
+    out = tmp_path / "out"
+    line = refused(["run", str(write_json(tmp_path, doc)), "--out", str(out)], capsys)
+    assert f"$.components.{component}.parameters.{name}" in line and f"above the maximum {high:g}" in line, line
+    assert not out.exists()
+
+
+def test_a_parameter_that_overflows_at_initialization_is_refused_naming_it(tmp_path, capsys):
+    """A body mass of 1e308 kg is inside its declared range (no physical upper bound
+    is declared for a mass) and makes the weight m_stc*g overflow: VehicleDynamics
+    refuses to leave initialization, and the check names the one parameter set."""
+    doc = scenario_doc("paper1")
+    doc["components"]["vehicle"]["parameters"] = {"mvb": 1e308}
+    out = tmp_path / "out"
+    line = refused(["run", str(write_json(tmp_path, doc)), "--out", str(out)], capsys)
+    assert "$.components.vehicle.parameters.mvb: vehicle (VehicleDynamics.fmu)" in line, line
+    assert "fmi2ExitInitializationMode returned Error" in line and "inf" in line, line
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("given", ["file", "--set"])
+def test_a_beta_breaking_eq19s_exponent_rule_is_refused_with_the_fmus_message(given, tmp_path, capsys):
+    """Eq 19 needs 1 - 2 alpha + beta = 0: with Table 1's alpha, beta = 0.5 breaks it.
+    Each value alone is in its declared range; SlipController refuses the pair when
+    initialization ends."""
+    beta = 0.5
+    rule = 1 - 2 * TABLE1_ALPHA + beta
+    assert abs(rule) > 1e-9
+    doc = scenario_doc("paper2")
+    args = ["run", str(write_json(tmp_path, doc)), "--out", str(tmp_path / "out")]
+    if given == "file":
+        doc["components"]["controller"]["parameters"]["beta"] = beta
+        write_json(tmp_path, doc)
+        where = "$.components.controller.parameters.beta"
+    else:
+        args += ["--set", f"controller.beta={beta}"]
+        where = "--set controller.beta"
+    line = refused(args, capsys)
+    assert f": {where}: controller (SlipController.fmu)" in line, line
+    assert (f"Eq 19 requires 1 - 2*alpha + beta = 0, but alpha = {TABLE1_ALPHA:g} and beta = {beta:g} "
+            f"give {rule:g}") in line, line
+    assert not (tmp_path / "out").exists()
+
+
 # ---- FMUs that cannot be loaded ------------------------------------------------------
 
 def broken_fmu(folder: Path, edit) -> Path:
@@ -396,9 +510,12 @@ def test_an_interrupted_run_keeps_its_data_and_removes_its_temporary_folders(sig
 
 
 def test_a_reused_output_folder_holds_one_run(tmp_path, caplog):
-    """paper2 then paper1 into one folder: paper2's figures go; then a run that fails
-    at initialization (Eq 19's 1 - 2 alpha + beta = 0 violated) leaves no complete
-    results or figures of the earlier run under their normal names."""
+    """paper2 then paper1 into one folder: paper2's figures go; a scenario the FMU
+    refuses before the run (Eq 19's 1 - 2 alpha + beta = 0 violated) leaves the folder
+    as it was; then a run that fails while running (its curve radius connected to the
+    distance travelled, which passes through the refused 0 to 30 m of Eq 9 in its
+    first step) leaves no complete results or figures of the earlier run under their
+    normal names."""
     out = tmp_path / "out"
     first = run("paper2", out_dir=out, stop_time_s=0.5)
     assert any(p.name.startswith("fig14") for p in first.files)
@@ -407,14 +524,19 @@ def test_a_reused_output_folder_holds_one_run(tmp_path, caplog):
     assert on_disk == {p.name for p in second.files}
     assert not any(name.startswith(("fig14", "fig15", "fig16", "fig17", "fig18")) for name in on_disk)
 
-    with caplog.at_level(logging.DEBUG):
-        failed = run("paper2", out_dir=out, stop_time_s=0.5, overrides=["controller.beta=0.5"])
-    assert not failed.complete and "controller" in failed.error
+    with caplog.at_level(logging.DEBUG), pytest.raises(ScenarioError, match="Eq 19"):
+        run("paper2", out_dir=out, stop_time_s=0.5, overrides=["controller.beta=0.5"])
+    assert {p.name for p in out.iterdir()} == on_disk
+    # the instance that failed to initialize is freed, not terminated
+    assert not [r for r in caplog.records if "Terminate" in r.getMessage()], caplog.text
+
+    doc = scenario_doc("paper2")
+    doc["connections"].append("vehicle.x -> vehicle.curve_radius")
+    failed = run(doc, out_dir=out, stop_time_s=0.5)
+    assert not failed.complete and "vehicle" in failed.error and "curve_radius" in failed.error
     on_disk = {p.name for p in out.iterdir()}
     assert on_disk == {p.name for p in failed.files}
     assert "results.csv" not in on_disk and not any(n.endswith(".png") and "INCOMPLETE" not in n for n in on_disk)
-    # the instance that failed to initialize is freed, not terminated
-    assert not [r for r in caplog.records if "Terminate" in r.getMessage()], caplog.text
 
 
 def test_a_run_removes_only_files_inside_its_folder_that_the_previous_run_listed(tmp_path):

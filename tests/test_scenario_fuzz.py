@@ -10,35 +10,31 @@ Never a traceback (an exception out of ``main``), never a hang: stop times are c
 to 20 steps, and a mutated scenario that the checks expect to run for more than a few
 seconds is validated, not run (its long-run warning is checked instead).
 
-Exit 1 is accepted in one case only, counted apart and rare: the scenario passed
-every check, and the FMU refused a value at run time for a reason its model
-description cannot declare: VehicleDynamics' ``curve_radius`` must be 0 or above
-30 m (Eq 9), so a curve table interpolated linearly from 0 to 60 m passes through
-0.4 mm; a field current start value of 1e308 A is inside its declared range [0, inf)
-and overflows in the first step. The error must then name the component, the FMI
-call or variable, and the simulation time.
+Never exit 1 either: a value an FMU refuses although its model description allows it
+(VehicleDynamics' ``curve_radius`` between 0 and 30 m, Eq 9, which a curve table
+interpolated linearly from 0 to 60 m passes through; a field current start value that
+overflows; a parameter pair Eq 19 forbids) is found before the run, when the check
+tries the scenario's settings and signal values on each FMU
+(:mod:`orchestrator.preflight`), and refused like any other bad scenario.
 """
 from __future__ import annotations
 
 import json
 import random
-import re
 import time
 from pathlib import Path
 
 import pytest
 
-from orchestrator.api import prepare, release
+from orchestrator.api import prepare, release, validate
 from orchestrator.cli import main as cli_main
 from orchestrator.errors import ScenarioError
 from orchestrator.scenario import builtin_scenarios
 
 SEED = 20261215
-CASES = 400
+CASES = 600
 TIME_BUDGET_S = 120.0  # the whole fuzz run; about 40 s on the development machine
 LONG_RUN_S = 5.0
-#: "error: run incomplete: vehicle: fmi2Set (inputs) at t = 0.001 s: returned Error: ... 'curve_radius' ..."
-FMU_REFUSAL = re.compile(r"^error: run incomplete: \w+: \w.* at t = [0-9.e+-]+ s: returned Error: .*'\w+'", re.M)
 
 HOSTILE_VALUES = [
     float("nan"), float("inf"), -float("inf"), 1e308, -1e308, 10**30, 2**63, -(2**63) - 1,
@@ -111,7 +107,7 @@ def test_mutated_scenarios_run_completely_or_are_refused_with_a_json_path(tmp_pa
     rng = random.Random(SEED)
     bases = {name: short(json.loads(path.read_text())) for name, path in builtin_scenarios().items()}
     started = time.perf_counter()
-    outcomes = {"complete": 0, "refused": 0, "refused by an FMU at run time": 0, "validated-only": 0}
+    outcomes = {"complete": 0, "refused": 0, "validated-only": 0}
     for case in range(CASES):
         name = rng.choice(sorted(bases))
         doc = json.loads(json.dumps(bases[name]))
@@ -130,6 +126,10 @@ def test_mutated_scenarios_run_completely_or_are_refused_with_a_json_path(tmp_pa
             release(system.scenario)
             if system.expected_wall_s > LONG_RUN_S:
                 assert system.expected_wall_s < 60 or any(w.startswith("a long run") for w in system.warnings), where
+                try:  # the FMUs still try its settings and signal values
+                    validate(str(scenario))
+                except ScenarioError as e:
+                    assert e.json_path.startswith(("$", "--")), f"{where}: {e}"
                 outcomes["validated-only"] += 1
                 continue
         try:
@@ -142,9 +142,6 @@ def test_mutated_scenarios_run_completely_or_are_refused_with_a_json_path(tmp_pa
             assert summary["complete"] is True and (out / "results.csv").is_file(), where
             assert system is not None, f"{where}: ran although prepare refused it"
             outcomes["complete"] += 1
-        elif rc == 1:
-            assert system is not None and FMU_REFUSAL.search(err), f"{where}: exit 1\n{err}"
-            outcomes["refused by an FMU at run time"] += 1
         else:
             assert rc == 2, f"{where}: exit {rc}\n{err}"
             lines = [ln for ln in err.splitlines() if ln.startswith("error:")]
@@ -155,5 +152,4 @@ def test_mutated_scenarios_run_completely_or_are_refused_with_a_json_path(tmp_pa
         assert time.perf_counter() - started < TIME_BUDGET_S, f"fuzzing over budget at case {case}: {outcomes}"
     # the fuzzer exercises both outcomes (a seed that only breaks scenarios tests half)
     assert outcomes["complete"] >= 10 and outcomes["refused"] >= CASES // 2, outcomes
-    assert outcomes["refused by an FMU at run time"] <= CASES // 100, outcomes
     print(outcomes, f"{time.perf_counter() - started:.1f} s")

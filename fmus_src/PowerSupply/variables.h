@@ -34,8 +34,8 @@
     X(T_REAL, t_precharge, C_PARAMETER, V_FIXED, I_EXACT, 1.0, 0, INF, "s", "Time after start at which the main contactor closes and bypasses the charging resistor (section 2.2: about 1 s)") \
     X(T_REAL, precharge_below, C_PARAMETER, V_FIXED, I_EXACT, 0.9, 0, 1, "1", "The pre-charge sequence runs when v_dc_start is below this fraction of u_line; otherwise the capacitor starts charged") \
     X(T_REAL, solver_step_precharge, C_PARAMETER, V_FIXED, I_EXACT, 2e-5, 1e-9, 1.0, "s", "Internal ode5 step while the contactor is open (pre-charge): the charging resistor gives the line current the eigenvalue -(R1 + r_precharge)/L1 = -20 350 1/s, so 2e-5 s keeps |h*lambda| = 0.4") \
-    X(T_REAL, v_dc_start, C_PARAMETER, V_FIXED, I_EXACT, 750, -INF, INF, "V", "Initial filter-capacitor voltage v_dc: 750 = charged (uc0), 0 = empty, which runs the pre-charge") \
-    X(T_REAL, i_line_start, C_PARAMETER, V_FIXED, I_EXACT, 0, -INF, INF, "A", "Initial line current i_line") \
+    X(T_REAL, v_dc_start, C_PARAMETER, V_FIXED, I_EXACT, 750, -2000, 2000, "V", "Initial filter-capacitor voltage v_dc: 750 = charged (uc0), 0 = empty, which runs the pre-charge; within +-2000 V, above twice the 900 V the braking chopper caps it at") \
+    X(T_REAL, i_line_start, C_PARAMETER, V_FIXED, I_EXACT, 0, -1e4, 1e4, "A", "Initial line current i_line, within +-10 kA") \
     X(T_BOOLEAN, receptive_line, C_PARAMETER, V_FIXED, I_EXACT, 1, 0, 1, "", "True: the line accepts regenerated energy (docs/design.md, decision 12). False: a line diode blocks reverse current and the braking chopper burns the energy") \
     X(T_REAL, r_brake, C_PARAMETER, V_FIXED, I_EXACT, 2.0, 1e-3, INF, "Ohm", "Braking (overvoltage) resistor BR/PR (not in Table 1: 450 A at 900 V)") \
     X(T_REAL, v_chopper_on, C_PARAMETER, V_FIXED, I_EXACT, 880, 0, INF, "V", "Capacitor voltage at which the braking chopper starts to conduct") \

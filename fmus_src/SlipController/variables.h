@@ -26,7 +26,7 @@
 /* X(type, name, causality, variability, initial, start, min, max, unit, description) */
 #define MODEL_VARIABLES(X) \
     /* ---- inputs ---- */ \
-    X(T_REAL, v_ref, C_INPUT, V_CONTINUOUS, I_NONE, 0, -INF, INF, "m/s", "Reference speed from the scenario's speed profile (control_mode 0)") \
+    X(T_REAL, v_ref, C_INPUT, V_CONTINUOUS, I_NONE, 0, -200, 200, "m/s", "Reference speed from the scenario's speed profile (control_mode 0), within +-200 m/s like VehicleDynamics.v_start") \
     X(T_REAL, v, C_INPUT, V_CONTINUOUS, I_NONE, 0, -INF, INF, "m/s", "Vehicle speed V") \
     X(T_REAL, omega_w, C_INPUT, V_CONTINUOUS, I_NONE, 0, -INF, INF, "rad/s", "Angular speed of the (equivalent) motored wheelset") \
     X(T_INTEGER, rail_condition, C_INPUT, V_DISCRETE, I_NONE, 0, 0, 2, "", "Wheel-rail contact condition selecting the Burckhardt parameters for lambda_opt (Table 1): 0 dry, 1 wet, 2 low adhesion") \

@@ -21,6 +21,11 @@
 #define MODEL_NUMBER_OF_EVENT_INDICATORS 0
 
 #define INF INFINITY
+/* Physical bounds of the initial conditions (docs/design.md, decision 26): finite, so a
+ * start value such as 1e308 is refused by its declared range instead of overflowing
+ * in the first steps. */
+#define VEHICLE_SPEED_BOUND 200.0 /* m/s */
+#define WHEEL_SPEED_BOUND 1000.0  /* rad/s */
 /* X(type, name, causality, variability, initial, start, min, max, unit, description) */
 #define MODEL_VARIABLES(X) \
     /* ---- inputs ---- */ \
@@ -82,9 +87,9 @@
     X(T_REAL, v_stiction, C_PARAMETER, V_FIXED, I_EXACT, 0.01, 1e-6, INF, "m/s", "Speed band of the static-friction regularisation: rolling resistance, curve resistance and the brake act as F*tanh(V/v_stiction), so they hold a vehicle at rest without pushing it backwards (decision 7)") \
     X(T_REAL, rigid_sync_time, C_PARAMETER, V_FIXED, I_EXACT, 0.1, 1e-6, INF, "s", "Rigid option only: time constant with which omega_w is pulled to V/r0 if the start values disagree") \
     /* ---- initial conditions (the states' starts are calculated from these) ---- */ \
-    X(T_REAL, v_start, C_PARAMETER, V_FIXED, I_EXACT, 0, -INF, INF, "m/s", "Initial vehicle speed V") \
+    X(T_REAL, v_start, C_PARAMETER, V_FIXED, I_EXACT, 0, -VEHICLE_SPEED_BOUND, VEHICLE_SPEED_BOUND, "m/s", "Initial vehicle speed V, within +-200 m/s (720 km/h, above the rail speed record of 575 km/h)") \
     X(T_REAL, x_start, C_PARAMETER, V_FIXED, I_EXACT, 0, -INF, INF, "m", "Initial distance travelled x (the track position of the position tables)") \
-    X(T_REAL, omega_w_start, C_PARAMETER, V_FIXED, I_EXACT, 0, -INF, INF, "rad/s", "Initial angular speed of the equivalent motored wheelset; v_start/r0 rolls without slip") \
+    X(T_REAL, omega_w_start, C_PARAMETER, V_FIXED, I_EXACT, 0, -WHEEL_SPEED_BOUND, WHEEL_SPEED_BOUND, "rad/s", "Initial angular speed of the equivalent motored wheelset; v_start/r0 rolls without slip. Within +-1000 rad/s (a rim speed of 340 m/s at Table 1's r0, 1.7 times the speed bound of v_start: a wheel slipping at full speed)") \
     /* ---- calculated parameters ---- */ \
     X(T_REAL, m_stc, C_CALCULATED_PARAMETER, V_FIXED, I_CALCULATED, 0, -INF, INF, "kg", "Total static mass (Eq 4)") \
     X(T_REAL, Jm, C_CALCULATED_PARAMETER, V_FIXED, I_CALCULATED, 0, -INF, INF, "kg.m2", "Total motor inertia mr*rr^2*l/2 (text after Eq 3)") \

@@ -266,18 +266,22 @@ static int stepped_values_finite(const ModelData *d) {
     return ok;
 }
 
-/* Every real variable finite; logs the first that is not. */
-static int values_finite(Instance *inst) {
+/* Every real variable finite; logs the first that is not, saying why it can be
+ * (`why`: after a step, a solver step too long; at initialization, the parameters and
+ * start values). */
+static int values_finite(Instance *inst, const char *why) {
     for (int i = 0; i < NUMBER_OF_VARIABLES; i++) {
         const VarInfo *v = &MODEL_VARS[i];
         if (v->type == T_REAL && !isfinite(REAL_AT(&inst->s.d, v->offset))) {
-            LOG_ERROR(inst, "variable '%s' became %g at t=%.9g: the step was rejected (try a smaller solver_step)",
-                      v->name, REAL_AT(&inst->s.d, v->offset), inst->s.d.time);
+            LOG_ERROR(inst, "variable '%s' became %g at t=%.9g: %s", v->name, REAL_AT(&inst->s.d, v->offset),
+                      inst->s.d.time, why);
             return 0;
         }
     }
     return 1;
 }
+
+#define STEP_REJECTED "the step was rejected (try a smaller solver_step)"
 
 /* ---- initialization -------------------------------------------------------------- */
 
@@ -299,7 +303,7 @@ Status core_exit_initialization(Instance *inst) {
     model_calculate(&inst->s.d);
     store_indicators(&inst->s.d);
     inst->s.dirty = 0;
-    if (!values_finite(inst)) {
+    if (!values_finite(inst, "the parameters and start values give no finite initial values")) {
         inst->mode = M_ERROR;
         return ST_ERROR;
     }
@@ -449,7 +453,7 @@ Status core_do_step(Instance *inst, double t, double h) {
     dt = h / (double)n;
     t_end = t + h;
     for (long k = 1; k <= n; k++) substep(inst, (k == n) ? t_end : t + (double)k * dt);
-    if (!stepped_values_finite(d) && !values_finite(inst)) {
+    if (!stepped_values_finite(d) && !values_finite(inst, STEP_REJECTED)) {
         memcpy(d, &inst->backup, sizeof *d);
         return ST_ERROR;
     }
@@ -541,7 +545,7 @@ Status core_get_nominals(Instance *inst, double x[], size_t nx) {
 Status core_completed_integrator_step(Instance *inst) {
     core_update(inst);
     store_indicators(&inst->s.d);
-    return values_finite(inst) ? ST_OK : ST_ERROR;
+    return values_finite(inst, STEP_REJECTED) ? ST_OK : ST_ERROR;
 }
 
 /* ---- FMU state --------------------------------------------------------------------- */

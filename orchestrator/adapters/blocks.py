@@ -43,9 +43,10 @@ def input_block(vrs: list[int], slots: list[int], ctype) -> Block:
     return block
 
 
-def check_status(name: str, logs: FmuLogs | None, status: int, call: str, t: float) -> None:
+def check_status(name: str, logs: FmuLogs | None, status: int, call: str, t: float,
+                 variable: str | None = None) -> None:
     """OK passes; Warning is logged; anything worse raises SimulationError with the
-    FMU's last error message."""
+    FMU's last error message (and ``variable``, the one a refused set call names)."""
     if status == 0:
         return
     if status == 1:
@@ -53,7 +54,7 @@ def check_status(name: str, logs: FmuLogs | None, status: int, call: str, t: flo
         return
     detail = logs.last_error.get(name, "") if logs is not None else ""
     raise SimulationError(name, call, t, f"returned {STATUS_NAMES.get(status, status)}"
-                          + (f": {detail}" if detail else ""))
+                          + (f": {detail}" if detail else ""), variable)
 
 
 def function_address(function) -> int:

@@ -67,7 +67,7 @@ class Fmi2Instance(StateMethods):
             status = self.f["fmi2SetBoolean"](self.c, vr, 1, (c_int * 1)(1 if value else 0))
         else:
             status = self.f["fmi2SetString"](self.c, vr, 1, (ctypes.c_char_p * 1)(str(value).encode()))
-        self.check(status, f"setting {var.name} = {value!r}", t)
+        check_status(self.name, self.logs, status, f"setting {var.name} = {value!r}", t, var.name)
 
     def enter_initialization(self, t: float) -> None:
         self.check(self.f["fmi2EnterInitializationMode"](self.c), "fmi2EnterInitializationMode", t)

@@ -66,7 +66,7 @@ class Fmi3CoSimulation(StateMethods):
         else:
             type_name, ctype = FMI3_TYPES[var.kind]
             status = self.f[f"fmi3Set{type_name}"](self.c, vr, 1, (ctype * 1)(value), 1)
-        self.check(status, f"setting {var.name} = {value!r}", t)
+        check_status(self.name, self.logs, status, f"setting {var.name} = {value!r}", t, var.name)
 
     def enter_initialization(self, t: float) -> None:
         status = self.f["fmi3EnterInitializationMode"](self.c, False, 0.0, t, True, self._t1)
