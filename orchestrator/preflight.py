@@ -10,8 +10,9 @@ derivatives overflow. Such a refusal (status Error, with the FMU's log message)
 becomes a :class:`~orchestrator.errors.ScenarioError` with the JSON path of the
 parameter, start value or signal value that gave it, so the run never starts.
 
-The check costs the instantiation (about 2 to 3 ms per FMU; the unpacked archives are
-the run's own, :class:`~orchestrator.adapters.FmuFactory`) and a few FMI calls.
+The check costs about 2 to 4 ms per FMU, mostly fmpy's instantiation; the unpacked
+archives are the run's own (:class:`~orchestrator.adapters.FmuFactory`), so a run
+unpacks each FMU once (``benchmarks/preflight_cost.py``).
 """
 from __future__ import annotations
 

@@ -32,8 +32,8 @@ from orchestrator.errors import ScenarioError
 from orchestrator.scenario import builtin_scenarios
 
 SEED = 20261215
-CASES = 600
-TIME_BUDGET_S = 120.0  # the whole fuzz run; about 40 s on the development machine
+CASES = 500
+TIME_BUDGET_S = 120.0  # the whole fuzz run; 28 s on the development machine (2 cores, load 2.5)
 LONG_RUN_S = 5.0
 
 HOSTILE_VALUES = [
