@@ -193,12 +193,14 @@ def test_component_swap_to_a_copied_fmu(paper2, tmp_path):
 
 # -- failures during the run -------------------------------------------------------------
 
-def coasting(tmp_path, signals, stop=2.0):
+def coasting(tmp_path, signals, stop=2.0, components=None, connections=()):
     doc = {
         "start_time_s": 0.0, "stop_time_s": stop,
-        "components": {"vehicle": {"fmu": "VehicleDynamics", "parameters": {"v_start": 5.0, "omega_w_start": 14.7}}},
+        "components": {"vehicle": {"fmu": "VehicleDynamics", "parameters": {"v_start": 5.0, "omega_w_start": 14.7}},
+                       **(components or {})},
+        "connections": list(connections),
         "signals": signals,
-        "algorithm": {"step_s": 0.001},
+        "algorithm": {"method": "jacobi", "step_s": 0.001},
         "recording": {"decimation": 10},
     }
     p = tmp_path / "coast.json"
@@ -206,11 +208,18 @@ def coasting(tmp_path, signals, stop=2.0):
     return p
 
 
+def coasting_into_a_tight_curve(tmp_path, at_s: float, stop: float = 2.0):
+    """A 20 m curve from at_s, which VehicleDynamics refuses (Eq 9 needs R > Cr2 =
+    30 m), given by another FMU during the run (a SignalSource table): the check
+    before the run tries the scenario's own signals, not what another FMU computes."""
+    track = {"fmu": "SignalSource", "parameters": {"ch1_n": 2, "ch1_interpolation": 1, "ch1_x2": at_s, "ch1_y2": 20.0}}
+    return coasting(tmp_path, {}, stop, {"track": track}, ["track.y1 -> vehicle.curve_radius"])
+
+
 def test_fmu_error_stops_the_run_and_keeps_the_data(tmp_path, caplog):
-    """An FMU returning Error: message names component, call and time; data kept,
-    files marked incomplete."""
-    p = coasting(tmp_path, {"curve": {"type": "time_table", "interpolation": "step", "time_s": [0, 1.0],
-                                      "values": [0, 20], "to": ["vehicle.curve_radius"]}})
+    """An FMU returning Error during the run: message names component, call and time;
+    data kept, files marked incomplete."""
+    p = coasting_into_a_tight_curve(tmp_path, at_s=1.0)
     out = tmp_path / "out"
     r = orchestrator.run(p, out_dir=out)
     assert not r.complete
@@ -251,8 +260,7 @@ def test_a_state_that_overflows_stops_the_run_and_keeps_the_data(tmp_path):
 
 def test_cli_run_failure_exit_code(tmp_path):
     from orchestrator.cli import main
-    p = coasting(tmp_path, {"curve": {"type": "time_table", "interpolation": "step", "time_s": [0, 0.5],
-                                      "values": [0, 20], "to": ["vehicle.curve_radius"]}}, stop=1.0)
+    p = coasting_into_a_tight_curve(tmp_path, at_s=0.5, stop=1.0)
     assert main(["run", str(p), "--out", str(tmp_path / "o"), "--quiet"]) == 1
     assert (tmp_path / "o" / "INCOMPLETE").is_file()
 

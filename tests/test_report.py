@@ -159,13 +159,16 @@ def test_the_report_lists_components_and_changed_parameters(paper2_run):
 
 
 def incomplete_run(tmp_path):
-    """A vehicle run into a 20 m curve radius at t = 1 s: the FMU refuses it."""
+    """A vehicle run into a 20 m curve radius at t = 1 s: the FMU refuses it (Eq 9:
+    R > Cr2 = 30 m). Another FMU (a SignalSource table) gives the radius during the
+    run, so the check before the run cannot see it."""
+    track = {"fmu": "SignalSource", "parameters": {"ch1_n": 2, "ch1_interpolation": 1, "ch1_x2": 1.0, "ch1_y2": 20.0}}
     doc = {"name": "coasting into a tight curve", "description": "stops at 1 s",
            "start_time_s": 0.0, "stop_time_s": 2.0,
-           "components": {"vehicle": {"fmu": "VehicleDynamics", "parameters": {"v_start": 5.0, "omega_w_start": 14.7}}},
-           "signals": {"curve": {"type": "time_table", "interpolation": "step", "time_s": [0, 1.0],
-                                 "values": [0, 20], "to": ["vehicle.curve_radius"]}},
-           "algorithm": {"step_s": 0.001}, "recording": {"decimation": 10}}
+           "components": {"vehicle": {"fmu": "VehicleDynamics", "parameters": {"v_start": 5.0, "omega_w_start": 14.7}},
+                          "track": track},
+           "connections": ["track.y1 -> vehicle.curve_radius"],
+           "algorithm": {"method": "jacobi", "step_s": 0.001}, "recording": {"decimation": 10}}
     path = tmp_path / "coast.json"
     path.write_text(json.dumps(doc))
     return orchestrator.run(path, out_dir=tmp_path / "out")

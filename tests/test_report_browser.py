@@ -108,11 +108,14 @@ def test_every_figure_rendered_at_its_size_and_not_blank(browser, paper2_report)
 
 
 def test_an_incomplete_run_shows_its_error_first(browser, tmp_path):
+    # a 20 m curve from 1 s, which VehicleDynamics refuses (Eq 9: R > Cr2 = 30 m), given
+    # by another FMU during the run, so the check before the run cannot see it
+    track = {"fmu": "SignalSource", "parameters": {"ch1_n": 2, "ch1_interpolation": 1, "ch1_x2": 1.0, "ch1_y2": 20.0}}
     doc = {"start_time_s": 0.0, "stop_time_s": 2.0,
-           "components": {"vehicle": {"fmu": "VehicleDynamics", "parameters": {"v_start": 5.0, "omega_w_start": 14.7}}},
-           "signals": {"curve": {"type": "time_table", "interpolation": "step", "time_s": [0, 1.0],
-                                 "values": [0, 20], "to": ["vehicle.curve_radius"]}},
-           "algorithm": {"step_s": 0.001}, "recording": {"decimation": 10}}
+           "components": {"vehicle": {"fmu": "VehicleDynamics", "parameters": {"v_start": 5.0, "omega_w_start": 14.7}},
+                          "track": track},
+           "connections": ["track.y1 -> vehicle.curve_radius"],
+           "algorithm": {"method": "jacobi", "step_s": 0.001}, "recording": {"decimation": 10}}
     path = tmp_path / "tight_curve.json"
     path.write_text(json.dumps(doc))
     result = orchestrator.run(path, out_dir=tmp_path / "out")
