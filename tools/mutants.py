@@ -1,0 +1,159 @@
+"""The curated mutants of the mutation check (tools/mutation_check.py, issue 14).
+
+Each mutant is one plausible fault: an exact snippet of one file (it must occur
+exactly once, so a change to the code makes the list fail loudly instead of rotting)
+and what replaces it, the tests that must catch it (pytest node ids, a file, or a
+file with a -k expression) and what it models. Keep the tests to the few that cover
+the fault: the check runs them with -x against the mutated copy.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Mutant:
+    id: str
+    file: str                 # path in the repository
+    original: str             # exact text, found exactly once in the file
+    replacement: str
+    tests: tuple[str, ...]    # pytest node ids or files
+    what: str                 # the fault it models
+    keyword: str | None = None  # pytest -k expression over the tests, if any
+
+
+MUTANTS = [
+    # -- the master: step multiple, Gauss-Seidel order, signal timing and interpolation --
+    Mutant(
+        "master-step-multiple-ignored", "orchestrator/master.py",
+        "StepEntry(multiple, multiple * sc.step_s,",
+        "StepEntry(1, sc.step_s,",
+        ("tests/test_master_fake.py::test_a_component_with_step_multiple_3",
+         "tests/test_engines.py::test_multi_rate_identical_on_both_engines"),
+        "the master plans every component at the base step, ignoring step_multiple (both engines)"),
+    Mutant(
+        "kernel-step-multiple-ignored", "orchestrator/native/kernel.c",
+        """            /* Jacobi: all advance from the same exchanged values, then all publish */
+            for (i = 0; i < n; i++) {
+                int64_t m = plan->components[i].step_multiple;""",
+        """            /* Jacobi: all advance from the same exchanged values, then all publish */
+            for (i = 0; i < n; i++) {
+                int64_t m = 1;""",
+        ("tests/test_engines.py::test_multi_rate_identical_on_both_engines",),
+        "the native kernel (the default engine) advances every Jacobi component at every base step"),
+    Mutant(
+        "gauss-seidel-order-reversed", "orchestrator/exchange.py",
+        "return list(self.gauss_seidel_order) if",
+        "return list(reversed(self.gauss_seidel_order)) if",
+        ("tests/test_master_fake.py::test_gauss_seidel_follows_the_system_order",
+         "tests/test_orchestrator_paper1.py::test_jacobi_agrees_with_gauss_seidel"),
+        "Gauss-Seidel steps the components in the reverse of the connection order (both engines)"),
+    Mutant(
+        "signal-step-table-linear", "orchestrator/signals.py",
+        'if interpolation == "step":',
+        'if interpolation == "zero-order-hold":',
+        ("tests/test_orchestrator_units.py::test_step_table_holds_value_from_its_time",),
+        "a step (zero-order hold) signal table is interpolated linearly"),
+    Mutant(
+        "signal-python-one-step-late", "orchestrator/master.py",
+        "buffer[slot] = function(t_next if position_slot is None else real[position_slot])",
+        "buffer[slot] = function(t_next - self.step_s if position_slot is None else real[position_slot])",
+        ("tests/test_engines.py::test_fmu_error_reported_alike_by_both_engines",),
+        "the Python engine writes each time table's value one base step late"),
+    Mutant(
+        "signal-kernel-one-step-early", "orchestrator/native/kernel.c",
+        "double x = s->position_slot < 0 ? t : plan->real[s->position_slot];",
+        "double x = s->position_slot < 0 ? t + plan->h : plan->real[s->position_slot];",
+        ("tests/test_engines.py::test_fmu_error_reported_alike_by_both_engines",),
+        "the native kernel writes each time table's value one base step early"),
+    Mutant(
+        "signal-kernel-step-at-breakpoint-late", "orchestrator/native/kernel.c",
+        "if (x < xs[mid]) hi = mid;",
+        "if (x <= xs[mid]) hi = mid;",
+        ("tests/test_engines.py::test_fmu_error_reported_alike_by_both_engines",),
+        "the kernel's table search is bisect_left: a step table reaches a breakpoint's value one step late"),
+    # -- PowerSupply --------------------------------------------------------------------
+    Mutant(
+        "powersupply-r1-doubled", "fmus_src/PowerSupply/model.c",
+        "m->contactor_closed ? m->R1 :",
+        "m->contactor_closed ? 2.0 * m->R1 :",
+        ("tests/test_powersupply.py",),
+        "the line resistance R1 (Table 1) counted twice with the contactor closed"),
+    Mutant(
+        "powersupply-load-2-sign", "fmus_src/PowerSupply/model.c",
+        "m->i_line - m->i_load_1 - m->i_load_2 - i_br",
+        "m->i_line - m->i_load_1 + m->i_load_2 - i_br",
+        ("tests/test_powersupply.py",),
+        "the second motor group's current charges the filter capacitor instead of drawing from it (Eq 17)"),
+    # -- MotorGroup ---------------------------------------------------------------------
+    Mutant(
+        "motorgroup-torque-halved", "fmus_src/MotorGroup/model.c",
+        "m->torque = 2.0 * m->Kt * phi * m->i_a;",
+        "m->torque = m->Kt * phi * m->i_a;",
+        ("tests/test_motorgroup.py::test_locked_rotor_torque_at_460_A",),
+        "the group torque of one motor instead of two (Eq 15: 2 Kt phi i_a)"),
+    Mutant(
+        "motorgroup-braking-dc-current-sign", "fmus_src/MotorGroup/model.c",
+        "i_dc = dir > 0 ? duty * m->i_a : -(1.0 - duty) * m->i_a;",
+        "i_dc = dir > 0 ? duty * m->i_a : (1.0 - duty) * m->i_a;",
+        ("tests/test_motorgroup.py::test_field_reversal_sequence_and_regenerative_braking",
+         "tests/test_motorgroup.py::test_energy_audit_of_the_averaged_model"),
+        "electric braking draws current from the DC link instead of returning it (decision 11)"),
+    Mutant(
+        "motorgroup-series-field-resistance-missing", "fmus_src/MotorGroup/model.c",
+        "const double r = m->Rq + m->R2, l = m->Lq + m->L2;",
+        "const double r = m->Rq, l = m->Lq + m->L2;",
+        ("tests/test_motorgroup.py",),
+        "the armature circuit without the series resistance R2 (Rq + R2 in the armature equation)"),
+    # -- VehicleDynamics ----------------------------------------------------------------
+    Mutant(
+        "vehicledynamics-gradient-percent", "fmus_src/VehicleDynamics/model.c",
+        "sin(atan(m->gradient / 1000.0))",
+        "sin(atan(m->gradient / 100.0))",
+        ("tests/test_vehicledynamics.py",),
+        "the gradient read in percent instead of permille (Eq 8, decision 5)"),
+    Mutant(
+        "vehicledynamics-drag-linear", "fmus_src/VehicleDynamics/model.c",
+        "f_aero = m->k2 * V * fabs(V);",
+        "f_aero = m->k2 * V;",
+        ("tests/test_vehicledynamics.py",),
+        "aerodynamic drag proportional to V instead of V^2 (Eq 7)"),
+    Mutant(
+        "vehicledynamics-second-torque-ignored", "fmus_src/VehicleDynamics/model.c",
+        "const double Te = m->torque_1 + m->torque_2;",
+        "const double Te = 2.0 * m->torque_1;",
+        ("tests/test_vehicledynamics.py",),
+        "the total motor torque taken as twice the first group's (Eq 10: Te = torque_1 + torque_2)"),
+    # -- SlipController -----------------------------------------------------------------
+    Mutant(
+        "slipcontroller-optimal-wheel-speed-sign", "fmus_src/SlipController/model.c",
+        "m->omega_w_opt = (1.0 + m->lambda_opt) * m->v / m->r0;",
+        "m->omega_w_opt = (1.0 - m->lambda_opt) * m->v / m->r0;",
+        ("tests/test_slipcontroller.py",),
+        "the slip error of Eq 21 against (1 - lambda*) V/r0, a braking slip, instead of (1 + lambda*) V/r0"),
+    Mutant(
+        "slipcontroller-torque-not-split", "fmus_src/SlipController/model.c",
+        "m->torque_ref = 0.5 * te_sat;",
+        "m->torque_ref = te_sat;",
+        ("tests/test_slipcontroller.py",),
+        "the Eq 19 torque Te given to each motor group instead of Te/2 (decision 15)"),
+    Mutant(
+        "adhesion-a3-sign", "fmus_src/common/burckhardt.h",
+        "double mu = p->a1 * (1.0 - exp(-p->a2 * s)) - p->a3 * s;",
+        "double mu = p->a1 * (1.0 - exp(-p->a2 * s)) + p->a3 * s;",
+        ("tests/test_vehicledynamics.py", "tests/test_slipcontroller.py"),
+        "the Burckhardt curve's linear term added instead of subtracted (Eq 12; VehicleDynamics and SlipController)"),
+    # -- SignalSource -------------------------------------------------------------------
+    Mutant(
+        "signalsource-linear-as-step", "fmus_src/SignalSource/model.c",
+        "return y0 + (y1 - y0) * (a - x0) / (x1 - x0);",
+        "return y0;",
+        ("tests/test_signalsource.py",),
+        "SignalSource holds a linear table's value over each segment (signal interpolation)"),
+    Mutant(
+        "signalsource-step-one-breakpoint-late", "fmus_src/SignalSource/model.c",
+        "if (i < n) next = fmin(next, bx(m, c, i));",
+        "if (i + 1 < n) next = fmin(next, bx(m, c, i + 1));",
+        ("tests/test_signalsource.py",),
+        "SignalSource schedules its time event one breakpoint too far: a step table changes late (signal timing)"),
+]
