@@ -177,6 +177,20 @@ def test_rigid_option_follows_eq1(run):
     assert abs(r["slip"]) < 1e-6
 
 
+@pytest.mark.parametrize("torque_1, torque_2", [(2500.0, 500.0), (500.0, 2500.0), (3000.0, 0.0), (0.0, 3000.0)])
+def test_the_two_groups_torques_add_whatever_the_split(run, torque_1, torque_2):
+    """Eq 10 and Eq 14 take the total Te = torque_1 + torque_2: the two motor groups
+    need not give the same torque (one limited or cut out); the rigid option's
+    acceleration (Eq 1) and the two-DOF rim force follow the sum."""
+    V0, Te = 5.0, torque_1 + torque_2
+    rigid = run(dynamics_option=1, v_start=V0, omega_w_start=V0 / r0, torque_1=torque_1, torque_2=torque_2)
+    assert rigid["torque_total"] == pytest.approx(Te, rel=1e-15)
+    assert rigid["a"] == pytest.approx((Te * ng * eta / r0 - f_res(V0)) / M_DYN, rel=1e-9)
+    two_dof = run(v_start=V0, omega_w_start=V0 / r0, torque_1=torque_1, torque_2=torque_2)
+    assert two_dof["f_traction"] == pytest.approx(Te * ng / r0, rel=1e-12)
+    assert two_dof["p_motor"] == pytest.approx(Te * ng * V0 / r0, rel=1e-12)
+
+
 # ---- resistances (Eq 2, Eq 6 to 9) -------------------------------------------------
 
 @pytest.mark.parametrize("V", [5.0, 15.0])

@@ -42,6 +42,12 @@ MUTANTS = [
         ("tests/test_engines.py::test_multi_rate_identical_on_both_engines",),
         "the native kernel (the default engine) advances every Jacobi component at every base step"),
     Mutant(
+        "kernel-gauss-seidel-as-jacobi", "orchestrator/native/kernel.c",
+        "if (plan->gauss_seidel) {",
+        "if (0) {",
+        ("tests/test_engines.py::test_shipped_scenario_identical_on_both_engines[paper2-gauss-seidel]",),
+        "the native kernel steps a Gauss-Seidel run as Jacobi (each component sees last step's outputs)"),
+    Mutant(
         "gauss-seidel-order-reversed", "orchestrator/exchange.py",
         "return list(self.gauss_seidel_order) if",
         "return list(reversed(self.gauss_seidel_order)) if",
@@ -70,7 +76,7 @@ MUTANTS = [
         "signal-kernel-step-at-breakpoint-late", "orchestrator/native/kernel.c",
         "if (x < xs[mid]) hi = mid;",
         "if (x <= xs[mid]) hi = mid;",
-        ("tests/test_engines.py::test_fmu_error_reported_alike_by_both_engines",),
+        ("tests/test_engines.py::test_shipped_scenario_identical_on_both_engines[paper2-jacobi]",),
         "the kernel's table search is bisect_left: a step table reaches a breakpoint's value one step late"),
     # -- PowerSupply --------------------------------------------------------------------
     Mutant(
@@ -146,10 +152,10 @@ MUTANTS = [
     # -- SignalSource -------------------------------------------------------------------
     Mutant(
         "signalsource-linear-as-step", "fmus_src/SignalSource/model.c",
-        "return y0 + (y1 - y0) * (a - x0) / (x1 - x0);",
-        "return y0;",
+        "y1 = by(m, c, i);",
+        "y1 = by(m, c, i - 1);",
         ("tests/test_signalsource.py",),
-        "SignalSource holds a linear table's value over each segment (signal interpolation)"),
+        "SignalSource reads a linear segment's end value from its start breakpoint: the table holds its value (signal interpolation)"),
     Mutant(
         "signalsource-step-one-breakpoint-late", "fmus_src/SignalSource/model.c",
         "if (i < n) next = fmin(next, bx(m, c, i));",

@@ -157,8 +157,9 @@ class Workspace:
     def _run(self, command: list[str]) -> None:
         done = subprocess.run(command, capture_output=True, text=True)
         if done.returncode != 0:
-            tail = "\n".join((done.stdout + done.stderr).strip().splitlines()[-15:])
-            raise BuildError(f"{' '.join(command[:3])} ... failed:\n{tail}")
+            lines = (done.stdout + done.stderr).strip().splitlines()
+            errors = [line.strip() for line in lines if "error" in line.lower()][:2] or lines[-3:]
+            raise BuildError(f"{' '.join(command[:2])} failed: " + " | ".join(errors))
 
     def targets_of(self, relative: str) -> list[str]:
         """CMake targets that compile this file: the kernel, or both FMI versions of
