@@ -42,6 +42,23 @@ MUTANTS = [
         ("tests/test_engines.py::test_multi_rate_identical_on_both_engines",),
         "the native kernel (the default engine) advances every Jacobi component at every base step"),
     Mutant(
+        "python-jacobi-publishes-early", "orchestrator/master.py",
+        """        for m, h_m, set_inputs, do_step, _ in due:
+            set_inputs(t)
+            do_step(t, h_m if k + m <= n else (n - k) * h)
+        t_next = t0 + (k + 1) * h
+        for _, _, _, _, get_outputs in due:
+            get_outputs(t_next)
+""",
+        """        t_next = t0 + (k + 1) * h
+        for m, h_m, set_inputs, do_step, get_outputs in due:
+            set_inputs(t)
+            do_step(t, h_m if k + m <= n else (n - k) * h)
+            get_outputs(t_next)
+""",
+        ("tests/test_master_fake.py::test_which_value_each_component_sees",),
+        "the Python Jacobi loop publishes each component's outputs as soon as it stepped (Gauss-Seidel in declaration order)"),
+    Mutant(
         "kernel-gauss-seidel-as-jacobi", "orchestrator/native/kernel.c",
         "if (plan->gauss_seidel) {",
         "if (0) {",
@@ -91,6 +108,12 @@ MUTANTS = [
         "m->i_line - m->i_load_1 + m->i_load_2 - i_br",
         ("tests/test_powersupply.py",),
         "the second motor group's current charges the filter capacitor instead of drawing from it (Eq 17)"),
+    Mutant(
+        "powersupply-regenerated-energy-sign", "fmus_src/PowerSupply/model.c",
+        "m->der_e_regen = m->i_line < 0 ? -m->p_line : 0.0;",
+        "m->der_e_regen = m->i_line < 0 ? m->p_line : 0.0;",
+        ("tests/test_powersupply.py",),
+        "the energy returned to the line counted negative (e_regen integrates -u_line i_line while i_line < 0)"),
     # -- MotorGroup ---------------------------------------------------------------------
     Mutant(
         "motorgroup-torque-halved", "fmus_src/MotorGroup/model.c",
@@ -111,6 +134,12 @@ MUTANTS = [
         "const double r = m->Rq, l = m->Lq + m->L2;",
         ("tests/test_motorgroup.py",),
         "the armature circuit without the series resistance R2 (Rq + R2 in the armature equation)"),
+    Mutant(
+        "motorgroup-emf-of-one-motor", "fmus_src/MotorGroup/model.c",
+        "e_b = 2.0 * m->Ke * phi * m->omega_m;",
+        "e_b = m->Ke * phi * m->omega_m;",
+        ("tests/test_motorgroup.py",),
+        "the induced voltage of one motor instead of the two in series (e_b = 2 Ke phi omega_m)"),
     # -- VehicleDynamics ----------------------------------------------------------------
     Mutant(
         "vehicledynamics-gradient-percent", "fmus_src/VehicleDynamics/model.c",
@@ -130,6 +159,12 @@ MUTANTS = [
         "const double Te = 2.0 * m->torque_1;",
         ("tests/test_vehicledynamics.py",),
         "the total motor torque taken as twice the first group's (Eq 10: Te = torque_1 + torque_2)"),
+    Mutant(
+        "vehicledynamics-brake-without-stiction", "fmus_src/VehicleDynamics/model.c",
+        "f_brake = m->f_brake * s;",
+        "f_brake = m->f_brake;",
+        ("tests/test_vehicledynamics.py",),
+        "the mechanical brake force without the stiction band: it pushes a stopped vehicle backwards (decision 7)"),
     # -- SlipController -----------------------------------------------------------------
     Mutant(
         "slipcontroller-optimal-wheel-speed-sign", "fmus_src/SlipController/model.c",
@@ -143,6 +178,18 @@ MUTANTS = [
         "m->torque_ref = te_sat;",
         ("tests/test_slipcontroller.py",),
         "the Eq 19 torque Te given to each motor group instead of Te/2 (decision 15)"),
+    Mutant(
+        "slipcontroller-integral-exponent", "fmus_src/SlipController/model.c",
+        "pow(fabs(e), m->beta)",
+        "pow(fabs(e), m->alpha)",
+        ("tests/test_slipcontroller.py",),
+        "the integral term of Eq 19 with the exponent alpha of the proportional term instead of beta"),
+    Mutant(
+        "slipcontroller-brake-force-of-one-group", "fmus_src/SlipController/model.c",
+        "const double t_to_f = 2.0 * m->ng / m->r0;",
+        "const double t_to_f = m->ng / m->r0;",
+        ("tests/test_slipcontroller.py",),
+        "the braking demand beyond the electric limit turned into a rim force for one motor group, not two"),
     Mutant(
         "adhesion-a3-sign", "fmus_src/common/burckhardt.h",
         "double mu = p->a1 * (1.0 - exp(-p->a2 * s)) - p->a3 * s;",
@@ -162,4 +209,10 @@ MUTANTS = [
         "if (i + 1 < n) next = fmin(next, bx(m, c, i + 1));",
         ("tests/test_signalsource.py",),
         "SignalSource schedules its time event one breakpoint too far: a step table changes late (signal timing)"),
+    Mutant(
+        "signalsource-integer-truncated", "fmus_src/SignalSource/model.c",
+        "return (int)lround(y);",
+        "return (int)y;",
+        ("tests/test_signalsource.py",),
+        "SignalSource's Integer outputs truncate instead of rounding to the nearest"),
 ]

@@ -226,6 +226,10 @@ def run_tests(workspace: Workspace, tests, keyword: str | None, timeout_s: float
         os.killpg(process.pid, signal.SIGKILL)
         output, _ = process.communicate()
         return None, output
+    except BaseException:  # Ctrl-C: the tests run in their own session, stop them too
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+        raise
 
 
 FAILED_LINE = re.compile(r"^(?:FAILED|ERROR) (\S+)", re.MULTILINE)
