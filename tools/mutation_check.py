@@ -47,6 +47,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_MUTANTS = REPO / "tools" / "mutants.py"
 FMU_SOURCES = "fmus_src"
+BUILD_PROJECT = "fmu_build"
 KERNEL_SOURCES = ("orchestrator/native/kernel.c", "orchestrator/native/kernel.h")
 #: Python files the copy must not import stale bytecode of (same size, same second)
 NO_BYTECODE = {"PYTHONDONTWRITEBYTECODE": "1"}
@@ -102,7 +103,8 @@ def select(mutants: list, only: list[str]) -> list:
 
 
 def is_c(mutant) -> bool:
-    return mutant.file.startswith(FMU_SOURCES + "/") or mutant.file in KERNEL_SOURCES
+    """Whether the mutant changes something CMake builds (an FMU, the kernel, the build itself)."""
+    return mutant.file.startswith((FMU_SOURCES + "/", BUILD_PROJECT + "/")) or mutant.file in KERNEL_SOURCES
 
 
 # -- the scratch copy -----------------------------------------------------------------------
@@ -164,9 +166,11 @@ class Workspace:
     def targets_of(self, relative: str) -> list[str]:
         """CMake targets that compile this file: the kernel, or both FMI versions of
         every model whose sources include it (a model's own folder, a common header,
-        the framework)."""
+        the framework); everything for a change to the build project."""
         if relative in KERNEL_SOURCES:
             return ["traction_kernel"]
+        if relative.startswith(BUILD_PROJECT + "/"):
+            return ["all"]
         parts = Path(relative).parts
         models = [p.name for p in (self.root / FMU_SOURCES).iterdir()
                   if p.is_dir() and (p / "variables.h").is_file()]
