@@ -49,7 +49,8 @@ DEFAULT_MUTANTS = REPO / "tools" / "mutants.py"
 FMU_SOURCES = "fmus_src"
 BUILD_PROJECT = "fmu_build"
 KERNEL_SOURCES = ("orchestrator/native/kernel.c", "orchestrator/native/kernel.h")
-#: Python files the copy must not import stale bytecode of (same size, same second)
+#: No .pyc files: a mutant of the same size written within the same second as the
+#: original would otherwise be imported from the original's stale bytecode, or the reverse.
 NO_BYTECODE = {"PYTHONDONTWRITEBYTECODE": "1"}
 
 KILLED, SURVIVED, ERROR = "killed", "survived", "error"
@@ -140,17 +141,25 @@ class Workspace:
         env["PYTHONPATH"] = os.pathsep.join([str(self.root)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
         if self.built:
             env["TRACTION_FMU_DIR"] = str(self.build / "fmus")
-            env["TRACTION_KERNEL"] = str(self.build / "lib" / "kernel" / "traction_kernel.so")
+            env["TRACTION_KERNEL"] = str(self.kernel_library())
         else:
             env.pop("TRACTION_FMU_DIR", None)
             env.pop("TRACTION_KERNEL", None)
         return env
+
+    def kernel_library(self) -> Path:
+        """The built kernel (traction_kernel.so, .dylib or .dll)."""
+        found = sorted((self.build / "lib" / "kernel").glob("traction_kernel.*"))
+        if not found:
+            raise BuildError(f"no traction_kernel library in {self.build / 'lib' / 'kernel'}")
+        return found[0]
 
     def build_all(self) -> None:
         """Configure and build every FMU and the kernel once (no win64 DLLs)."""
         self._run(["cmake", "-S", str(self.root / "fmu_build"), "-B", str(self.build), "-DFMU_WINDOWS_BINARIES=OFF",
                    f"-DFMI_HEADERS_DIR={fmi_headers()}", "-DCMAKE_BUILD_TYPE=Release"])
         self._run(["cmake", "--build", str(self.build), "-j2"])
+        self.kernel_library()
         self.built = True
 
     def build_targets(self, targets: list[str]) -> None:
@@ -211,8 +220,8 @@ class ApplyError(Exception):
     pass
 
 
-def pytest_command(python: str, tests, keyword: str | None, extra: list[str]) -> list[str]:
-    command = [python, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-rfE", *tests, *extra]
+def pytest_command(python: str, tests, keyword: str | None) -> list[str]:
+    command = [python, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-rfE", *tests]
     if keyword:
         command += ["-k", keyword]
     return command
@@ -220,7 +229,7 @@ def pytest_command(python: str, tests, keyword: str | None, extra: list[str]) ->
 
 def run_tests(workspace: Workspace, tests, keyword: str | None, timeout_s: float) -> tuple[int | None, str]:
     """pytest's exit status (None after the timeout) and its output, run in the copy."""
-    process = subprocess.Popen(pytest_command(workspace.python, tests, keyword, []), cwd=workspace.root,
+    process = subprocess.Popen(pytest_command(workspace.python, tests, keyword), cwd=workspace.root,
                                env=workspace.environment(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                text=True, start_new_session=True)
     try:
@@ -236,7 +245,9 @@ def run_tests(workspace: Workspace, tests, keyword: str | None, timeout_s: float
         raise
 
 
-FAILED_LINE = re.compile(r"^(?:FAILED|ERROR) (\S+)", re.MULTILINE)
+#: pytest's short summary (-rfE): "FAILED <node id> - <message>"; a node id's
+#: parameters may hold spaces
+FAILED_LINE = re.compile(r"^(?:FAILED|ERROR) (.+?)(?: - .*)?$", re.MULTILINE)
 
 
 def check_mutant(workspace: Workspace, mutant, timeout_s: float) -> Outcome:
