@@ -67,3 +67,19 @@ def test_list_and_an_unknown_id():
     assert unknown.returncode == 2
     assert "unknown mutant id(s): no-such-mutant" in unknown.stderr
     assert "Traceback" not in unknown.stderr
+
+
+def test_the_killing_tests_are_read_from_the_short_summary_only():
+    """A failing test's captured log may hold lines starting with ERROR; the killers
+    are the node ids of pytest's short test summary, parameters with spaces included."""
+    spec = importlib.util.spec_from_file_location("mutation_check_under_test", SCRIPT)
+    script = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = script
+    spec.loader.exec_module(script)
+    output = ("F\n=== FAILURES ===\n------ Captured log call ------\n"
+              "ERROR    orchestrator.fmu.vehicle:logger.py:53 fmi2SetReal: rejected (t=0.7)\n"
+              "==================== short test summary info ====================\n"
+              "FAILED tests/test_a.py::test_b[1 2] - assert 1 == 2\n"
+              "ERROR tests/test_c.py::test_d\n"
+              "!!!!! stopping after 1 failures !!!!!\n")
+    assert script.failed_tests(output) == ["tests/test_a.py::test_b[1 2]", "tests/test_c.py::test_d"]

@@ -245,9 +245,17 @@ def run_tests(workspace: Workspace, tests, keyword: str | None, timeout_s: float
         raise
 
 
-#: pytest's short summary (-rfE): "FAILED <node id> - <message>"; a node id's
-#: parameters may hold spaces
-FAILED_LINE = re.compile(r"^(?:FAILED|ERROR) (.+?)(?: - .*)?$", re.MULTILINE)
+#: A line of pytest's short test summary (-rfE): "FAILED <node id> - <message>" (a
+#: node id's parameters may hold spaces).
+FAILED_LINE = re.compile(r"^(?:FAILED|ERROR) (\S.*?)(?: - .*)?$", re.MULTILINE)
+SUMMARY_HEADER = re.compile(r"^=+ short test summary info =+$", re.MULTILINE)
+
+
+def failed_tests(output: str) -> list[str]:
+    """The node ids of the failed tests, from the short test summary only (captured
+    log lines of a failure may start with ERROR too)."""
+    header = SUMMARY_HEADER.search(output)
+    return FAILED_LINE.findall(output[header.end():]) if header else []
 
 
 def check_mutant(workspace: Workspace, mutant, timeout_s: float) -> Outcome:
@@ -274,7 +282,7 @@ def check_mutant(workspace: Workspace, mutant, timeout_s: float) -> Outcome:
         return Outcome(mutant, KILLED, f"timeout after {timeout_s:g} s", seconds)
     if status == 0:
         return Outcome(mutant, SURVIVED, "", seconds)
-    killers = FAILED_LINE.findall(output)
+    killers = failed_tests(output)
     if status == 1 and killers:
         return Outcome(mutant, KILLED, killers[0], seconds, killers)
     last = output.strip().splitlines()[-3:] if output.strip() else ["no output"]
@@ -290,11 +298,13 @@ def baseline_check(workspace: Workspace, outcomes: list[Outcome], timeout_s: flo
     status, output = run_tests(workspace, killers, None, timeout_s * 2)
     if status == 0:
         return
-    failing = set(FAILED_LINE.findall(output)) if status == 1 else set(killers)
+    failing = set(failed_tests(output)) if status == 1 else set(killers)
+    why = ("fails without the mutant too" if status == 1 else
+           f"could not be run on the unmutated copy ({'timeout' if status is None else f'pytest exit status {status}'})")
     for outcome in outcomes:
         if outcome.status == KILLED and outcome.killers and outcome.killers[0] in failing:
             outcome.status = ERROR
-            outcome.detail = f"{outcome.killers[0]} fails without the mutant too"
+            outcome.detail = f"{outcome.killers[0]} {why}"
 
 
 # -- output -------------------------------------------------------------------------------
