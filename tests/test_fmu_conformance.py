@@ -108,20 +108,10 @@ def test_cosimulation_and_model_exchange_agree(model_identifier, fmu_path):
     """ode5 inside the FMU (CS) and fmpy's CVode on the ME interface give the same
     trajectories: both integrate the same equations, so any disagreement beyond the
     solvers' tolerance is a framework bug (events, state handling)."""
-    path = str(fmu_path(model_identifier))
-    ex = EXERCISES[model_identifier]
-    from fmpy import read_model_description
-    md = read_model_description(path)
-    kw = dict(stop_time=ex.stop_time, output_interval=ex.step, start_values=ex.start_values,
-              input=input_signal(ex, md), output=list(ex.outputs))
-    cs = simulate_fmu(path, fmi_type="CoSimulation", step_size=ex.step, **kw)
-    me = simulate_fmu(path, fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-7, **kw)
-    t = cs["time"]
-    for name in ex.outputs:
+    from interop_agreement import cs_me_agreement, cs_me_runs
+    cs, _ = cs_me_runs(model_identifier)
+    for name, err in cs_me_agreement(model_identifier).items():
         a = cs[name]
-        b = np.interp(t, me["time"], me[name])
-        scale = max(np.max(np.abs(a)), 1e-6)
-        err = np.max(np.abs(a - b)) / scale
         assert err < 2e-3, f"{model_identifier}.{name}: CS and ME differ by {err:.2e} (relative to max)"
         assert np.ptp(a) > 0 or name in ("lambda_opt",), f"{name} never moved: the exercise is too weak"
 

@@ -42,6 +42,9 @@ from orchestrator.scenario import ScenarioError, builtin_scenarios
 from orchestrator.api import export_ssp
 from orchestrator.ssp import NS, SspError, load_ssp, schema_errors
 
+from interop_agreement import LIBCOSIM_VARIABLES, fmpy_ssp_comparison, libcosim_comparison
+from interop_agreement import largest_difference as _diff, run_tool as _tool
+
 REPO = Path(__file__).resolve().parents[1]
 RUNNER = str(REPO / "tests" / "ssp_runners.py")
 STEP = 1e-3
@@ -54,17 +57,6 @@ def _need_motorgroup():
         pytest.skip(f"paper1 needs the MotorGroup FMU, which is not built: {e}")
 
 
-def _tool(tool: str, args: dict, timeout: float = 300) -> tuple[dict | None, str]:
-    """Run a master in its own process; returns (its JSON result or None, its log)."""
-    r = subprocess.run([sys.executable, RUNNER, tool, json.dumps(args)], capture_output=True, text=True,
-                       timeout=timeout, cwd=str(REPO))
-    logtext = r.stdout + r.stderr
-    lines = [ln for ln in r.stdout.splitlines() if ln.startswith("{")]
-    if r.returncode != 0 or not lines:
-        return None, logtext
-    return json.loads(lines[-1]), logtext
-
-
 def _start_values_of(ssp: Path) -> list[list]:
     """The SSD's start values (not parameters), as [component, variable, kind, value]."""
     doc = load_ssp(ssp, signal_sources="fmu")
@@ -73,17 +65,6 @@ def _start_values_of(ssp: Path) -> list[list]:
         for name, value in entry.get("start_values", {}).items():
             kind = "boolean" if isinstance(value, bool) else "integer" if isinstance(value, int) else "real"
             out.append([comp, name, kind, value])
-    return out
-
-
-def _diff(tool_result: dict, ref, names, t_from: float = 0.0) -> dict[str, float]:
-    """Largest |tool - reference| per variable at the tool's sample times >= t_from."""
-    t = np.array(tool_result["time"])
-    keep = t >= t_from - 1e-9
-    out = {}
-    for n in names:
-        r = np.interp(t[keep], ref.index.values, ref[n].values)
-        out[n] = float(np.max(np.abs(np.array(tool_result["values"][n])[keep] - r)))
     return out
 
 
@@ -361,17 +342,14 @@ PAPER1_VARS = ["vehicle.v", "supply.v_dc", "motor_1.i_a"]
 REALISTIC1_VARS = ["vehicle.v", "supply.v_dc", "motor_1.i_a", "motor_1.i_f"]
 
 
-def _libcosim(ssp: Path, stop: float, observe, sample_every=20):
+def _check_libcosim_run(res, logtext, stop: float):
     """libcosim on the package as exported: no initial values set through its API."""
-    res, logtext = _tool("libcosim", {"ssp": str(ssp), "step_s": STEP, "stop_s": stop, "observe": observe,
-                                      "sample_every": sample_every})
     assert res is not None, f"libcosim run failed: {logtext[-3000:]}"
     low = logtext.lower()
     assert "[error]" not in low and "[fatal]" not in low, logtext[-3000:]
     # every binding reached its FMU: libcosim skips (and logs) bindings of outputs
     assert "non-input causality" not in low, logtext[-3000:]
     assert res["ok"] and res["steps"] == int(round(stop / STEP))
-    return res, logtext
 
 
 # Per shipped scenario: what is compared, and the largest |libcosim - orchestrator's
@@ -410,18 +388,17 @@ def test_shipped_scenario_in_libcosim_as_exported(name, out):
     libcosim applies from the SSD's bindings."""
     if name != "paper2":
         _need_motorgroup()
-    ssp = export_ssp(name, out / f"{name}-libcosim.ssp")
+    measured = libcosim_comparison(name)  # the README's figures (tools/readme_numbers.py)
+    ssp, res, reference = measured.ssp, measured.result, measured.reference
     # nothing in the package depends on a start value of an output or local
     assert _start_values_of(ssp) == []
-    reference = run(name, algorithm="jacobi", step_s=STEP, plots=False).data
     tolerances = LIBCOSIM_TOLERANCES[name]
-    stop = float(reference.index.values[-1])
-    res, _ = _libcosim(ssp, stop, list(tolerances), sample_every=5 if name == "paper2" else 20)
+    assert list(tolerances) == LIBCOSIM_VARIABLES[name]
+    _check_libcosim_run(res, measured.log, float(reference.index.values[-1]))
     if name == "realistic1":
-        native = _diff(res, reference, list(tolerances))
+        native = measured.against_json
         assert all(native[k] < tol for k, tol in REALISTIC1_VS_NATIVE.items()), native
-        reference = run(load_ssp(ssp, signal_sources="fmu"), algorithm="jacobi", step_s=STEP, plots=False).data
-    d = _diff(res, reference, list(tolerances))
+    d = measured.agreement
     assert all(d[k] < tol for k, tol in tolerances.items()), d
     if name == "paper2":
         early = _diff({"time": [t for t in res["time"] if t < 9.5],
@@ -455,13 +432,11 @@ def test_paper2_in_fmpy(paper2_ssp, paper2_jacobi, out):
     # its limitation: the SSD's ParameterBindings are not applied (v(0) = 10.5 m/s is lost)
     assert ignored["values"]["vehicle.v"][0] == 0.0 and ignored["values"]["vehicle.omega_w"][0] == 0.0
 
-    res, logtext = _tool("fmpy", {"ssp": str(paper2_ssp), "step_s": STEP, "stop_s": 30.0, "observe": PAPER2_VARS,
-                                  "sample_every": 5, "bindings": True, "repo": str(REPO)})
-    assert res is not None, logtext[-3000:]
+    measured = fmpy_ssp_comparison()  # the README's figures (tools/readme_numbers.py)
+    assert measured.result is not None, measured.log[-3000:]
     # measured: whole run 7.2e-4 m/s, 0.62 rad/s, 0.020; from 1 s on 7.2e-4 m/s (the
     # speed lost in the zero-input first step stays), 5.9e-3 rad/s, 1.7e-5
-    whole = _diff(res, paper2_jacobi, PAPER2_VARS)
-    late = _diff(res, paper2_jacobi, PAPER2_VARS, t_from=1.0)
+    whole, late = measured.whole, measured.late
     assert whole["vehicle.v"] < 2e-3 and whole["vehicle.omega_w"] < 1.0 and whole["vehicle.slip"] < 0.03, whole
     assert late["vehicle.v"] < 2e-3 and late["vehicle.omega_w"] < 0.02 and late["vehicle.slip"] < 1e-4, late
 

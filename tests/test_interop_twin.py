@@ -40,6 +40,8 @@ import orchestrator
 from orchestrator.fmus import fmu_path
 from orchestrator.scenario import SCENARIO_DIR
 
+from interop_agreement import ORIGINAL_LINE, SWAPPED_LINE, build_twin, twin_comparison
+
 TWIN_SOURCE = Path(__file__).resolve().parent / "twins" / "vehicle_dynamics_twin.py"
 
 #: Relative agreement (to the signal's max |value|) of the twin and the C FMU run alone.
@@ -87,13 +89,10 @@ FMU_LOG: list[tuple[int, str]] = []
 
 
 @pytest.fixture(scope="session")
-def twin_fmu(tmp_path_factory) -> Path:
+def twin_fmu() -> Path:
     """The twin, built with ``pythonfmu build -f ... -d DIR`` into a temporary folder."""
-    dest = tmp_path_factory.mktemp("twin")
-    proc = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(TWIN_SOURCE), "-d", str(dest)],
-                          capture_output=True, text=True, cwd=dest)
-    fmu = dest / "VehicleDynamics.fmu"
-    assert proc.returncode == 0 and fmu.is_file(), f"pythonfmu build failed:\n{proc.stdout}\n{proc.stderr}"
+    fmu, output = build_twin()
+    assert fmu is not None, f"pythonfmu build failed:\n{output}"
     return fmu
 
 
@@ -171,27 +170,17 @@ def test_twin_alone_agrees_with_c_fmu(twin_fmu, case):
 
 # ---- paper scenario 2 with the vehicle swapped by one line ---------------------------
 
-ORIGINAL_LINE = '"fmu": "VehicleDynamics",'
-SWAPPED_LINE = '"fmu": "vendor/VehicleDynamics.fmu",'
-
-
 @pytest.fixture(scope="module")
-def paper2_runs(twin_fmu, tmp_path_factory):
+def paper2_runs(twin_fmu):
     """Paper scenario 2 as shipped, and the same file with one line changed."""
-    work = tmp_path_factory.mktemp("paper2_swap")
-    (work / "vendor").mkdir()
-    (work / "vendor" / "VehicleDynamics.fmu").write_bytes(twin_fmu.read_bytes())
-    original = (SCENARIO_DIR / "paper2.json").read_text()
+    measured = twin_comparison(twin_fmu)  # the README's figures (tools/readme_numbers.py)
+    original = measured.original
     assert original.count(ORIGINAL_LINE) == 1, "the vehicle's fmu line of paper2.json changed"
-    swapped = original.replace(ORIGINAL_LINE, SWAPPED_LINE)
-    path = work / "paper2_vendor.json"
-    path.write_text(swapped)
+    swapped = measured.scenario.read_text()
     changed = [ln for ln in difflib.unified_diff(original.splitlines(), swapped.splitlines(), lineterm="", n=0)
                if ln[:1] in "+-" and not ln.startswith(("+++", "---"))]
-    system = orchestrator.api.prepare(path)
-    ref = orchestrator.run("paper2", plots=False)
-    twin = orchestrator.run(path, plots=False)
-    return dict(changed=changed, system=system, ref=ref, twin=twin)
+    system = orchestrator.api.prepare(measured.scenario)
+    return dict(changed=changed, system=system, ref=measured.ref, twin=measured.twin, agreement=measured.agreement)
 
 
 def test_the_swap_is_one_line_and_loads_the_twin(paper2_runs):
@@ -210,9 +199,8 @@ def test_paper2_with_the_twin_gives_the_c_fmus_results(paper2_runs):
     assert twin.complete, twin.error
     assert twin.data.index[-1] == pytest.approx(30.0)
     assert np.array_equal(twin.data.index.to_numpy(), ref.data.index.to_numpy())
-    for col in ("vehicle.v", "vehicle.omega_w", "vehicle.slip"):
-        r, t = ref.data[col].to_numpy(), twin.data[col].to_numpy()
-        diff = np.max(np.abs(t - r)) / np.max(np.abs(r))
+    assert set(paper2_runs["agreement"]) == {"vehicle.v", "vehicle.omega_w", "vehicle.slip"}
+    for col, diff in paper2_runs["agreement"].items():
         assert diff <= TOL_SWAP, f"{col}: max relative difference {diff:.3g} > {TOL_SWAP}"
     # the rail condition reached the twin: its lambda_opt is Eq 20 of each window's condition
     d = twin.data
