@@ -616,9 +616,12 @@ def study_benchmark_section(output: str) -> str:
 
 
 def coupling_accuracy_section(output: str) -> str:
-    table = "\n".join(ln for ln in output.splitlines() if ln.startswith("|"))
-    return (f"<details><summary>the full table (`PYTHONPATH=. .venv/bin/python {' '.join(COUPLING_ACCURACY)}`)"
-            f"</summary>\n\n{table}\n\n</details>\n")
+    """coupling_accuracy.py's table in a <details> block, with its reference runs' wall times."""
+    lines = output.splitlines()
+    table = "\n".join(ln for ln in lines if ln.startswith("|"))
+    references = "; ".join(ln.strip() for ln in lines if ": reference " in ln)
+    return (f"<details><summary>the full table (`PYTHONPATH=. .venv/bin/python {' '.join(COUPLING_ACCURACY)}`; "
+            f"{references})</summary>\n\n{table}\n\n</details>\n")
 
 
 def write_benchmarks(readme: str) -> str:
