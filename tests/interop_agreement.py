@@ -2,7 +2,8 @@
 "Which tool ran what", measured in one place. The interop tests assert bounds on
 them (tests/test_interop_ssp.py, test_interop_twin.py, test_fmu_conformance.py);
 tools/readme_numbers.py writes them into the README and tests/test_readme_numbers.py
-checks the README against them. Each measurement is made once per process
+checks the README against them. (The fmucontainer figures are measured in
+tests/test_interop_container.py, which builds the containers.) Each measurement is made once per process
 (functools.cache), so a test session that runs the interop tests first pays nothing
 more for the README check.
 """

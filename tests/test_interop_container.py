@@ -40,6 +40,7 @@ Limitations of fmucontainer 2.0 met here (the tests pin the first two down):
 from __future__ import annotations
 
 import ctypes
+import functools
 import json
 import math
 import shutil
@@ -61,6 +62,8 @@ import orchestrator
 from orchestrator.api import prepare
 from orchestrator.fmus import fmu_path
 from orchestrator.scenario import builtin_scenarios
+
+from interop_agreement import work_folder
 
 CONTAINER_STEP = 1e-3
 MASTER_STEP = 1e-2
@@ -158,9 +161,12 @@ def build_container(folder: Path, name: str, sequential: bool, description: dict
     return fmu, log
 
 
-@pytest.fixture(scope="module")
-def containers(tmp_path_factory) -> dict:
-    folder = tmp_path_factory.mktemp("container")
+@functools.cache
+def paper2_containers() -> dict:
+    """The paper-2 containers (parallel and sequential schedule), built once per process
+    (tools/readme_numbers.py measures with them too)."""
+    folder = work_folder() / "container"
+    folder.mkdir()
     for m in ("VehicleDynamics", "SlipController"):
         shutil.copy(fmu_path(m), folder / f"{m}.fmu")
     par, par_log = build_container(folder, "Paper2Container.fmu", sequential=False)
@@ -177,12 +183,24 @@ def simulate_container(fmu: Path):
 
 
 @pytest.fixture(scope="module")
-def container_runs(containers) -> dict:
+def containers() -> dict:
+    return paper2_containers()
+
+
+@functools.cache
+def paper2_container_runs() -> dict:
+    """Both paper-2 containers run in fmpy over the 30 s, with their FMU logs."""
+    containers = paper2_containers()
     runs = {}
     for k in ("parallel", "sequential"):
         runs[k] = simulate_container(containers[k])
         runs[k + "_log"] = list(FMU_LOG)
     return runs
+
+
+@pytest.fixture(scope="module")
+def container_runs() -> dict:
+    return paper2_container_runs()
 
 
 # ---- the separate FMUs under the same schedule ------------------------------------------
@@ -307,20 +325,30 @@ def test_parallel_and_sequential_schedules_differ(container_runs):
     assert np.max(np.abs(a["torque_ref"] - b["torque_ref"])) > 1.0
 
 
-def test_sequential_container_agrees_with_the_orchestrator(container_runs):
-    """The orchestrator's Gauss-Seidel run of paper2.json at 1 ms, at the common 10 ms points."""
+@functools.cache
+def sequential_container_against_the_orchestrator() -> dict[str, float]:
+    """max |container - orchestrator| / max |orchestrator| per signal: the sequential
+    container against the orchestrator's Gauss-Seidel run of paper2.json at 1 ms, at the
+    common 10 ms points (the README's figure, tools/readme_numbers.py)."""
     res = orchestrator.run("paper2", algorithm="gauss-seidel", step_s=CONTAINER_STEP, plots=False)
     assert res.complete, res.error
-    r = container_runs["sequential"]
+    r = paper2_container_runs()["sequential"]
     d = res.data
     k = np.round(d.index.to_numpy() / MASTER_STEP)
     on_grid = np.abs(d.index.to_numpy() / MASTER_STEP - k) < 1e-6
     idx = k[on_grid].astype(int)
     assert len(idx) == len(r)
+    out = {}
     for name, col in (("v", "vehicle.v"), ("omega_w", "vehicle.omega_w"), ("slip", "vehicle.slip"),
                       ("torque_ref", "controller.torque_ref")):
         ref = d[col].to_numpy()[on_grid]
-        diff = np.max(np.abs(r[name][idx] - ref)) / np.max(np.abs(ref))
+        out[name] = float(np.max(np.abs(r[name][idx] - ref)) / np.max(np.abs(ref)))
+    return out
+
+
+def test_sequential_container_agrees_with_the_orchestrator(container_runs):
+    """The orchestrator's Gauss-Seidel run of paper2.json at 1 ms, at the common 10 ms points."""
+    for name, diff in sequential_container_against_the_orchestrator().items():
         assert diff <= TOL_SAME_SCHEDULE, f"{name}: {diff:.3g}"
 
 
@@ -466,11 +494,13 @@ def p1_inputs(container: Path, stop: float) -> np.ndarray:
     return np.array(rows, dtype=dtype)
 
 
-@pytest.fixture(scope="module")
-def paper1(tmp_path_factory) -> dict:
+@functools.cache
+def paper1_containers() -> dict:
     """The paper-1 containers (Jacobi and Gauss-Seidel), their fmpy runs and the
-    orchestrator's runs of paper1.json over the window."""
-    folder = tmp_path_factory.mktemp("container_paper1")
+    orchestrator's runs of paper1.json over the window; made once per process
+    (tools/readme_numbers.py measures with them too)."""
+    folder = work_folder() / "container_paper1"
+    folder.mkdir()
     for m in sorted({c["fmu"] for c in PAPER1["components"].values()}):
         shutil.copy(fmu_path(m), folder / f"{m}.fmu")
     order = prepare("paper1", algorithm="gauss-seidel", step_s=P1_STEP, stop_time_s=P1_STOP).order
@@ -491,6 +521,11 @@ def paper1(tmp_path_factory) -> dict:
         assert res.complete, res.error
         out[method] = res.data
     return out
+
+
+@pytest.fixture(scope="module")
+def paper1() -> dict:
+    return paper1_containers()
 
 
 def p1_on_orchestrator_grid(run, data, step: float) -> tuple[np.ndarray, np.ndarray]:
@@ -574,6 +609,21 @@ def test_paper1_container_inputs_follow_the_scenario(paper1):
     assert np.all(u["gradient"] == 0.0) and np.all(u["curve_radius"] == 0.0)
 
 
+@functools.cache
+def paper1_container_against_the_orchestrator(mode: str, method: str) -> dict[str, float]:
+    """max |container - orchestrator| / max |orchestrator| per real signal at the
+    orchestrator's recorded points (the README's figure, tools/readme_numbers.py)."""
+    runs = paper1_containers()
+    run, data = runs[mode + "_run"], runs[method]
+    idx, _ = p1_on_orchestrator_grid(run, data, P1_STEP)
+    out = {}
+    for name in ("vehicle.v", "supply.v_dc", "motor_1.i_a", "motor_1.i_f", "motor_2.i_a", "motor_2.i_f",
+                 "vehicle.x", "controller.torque_ref"):
+        ref = data[name].to_numpy()
+        out[name] = float(np.max(np.abs(run[name][idx] - ref)) / np.max(np.abs(ref)))
+    return out
+
+
 @pytest.mark.parametrize("mode,method", [("parallel", "jacobi"), ("sequential", "gauss-seidel")])
 def test_paper1_container_agrees_with_the_orchestrator(paper1, mode, method):
     """The container (internal step 1 ms, driven at 1 ms) against orchestrator.run("paper1",
@@ -587,10 +637,7 @@ def test_paper1_container_agrees_with_the_orchestrator(paper1, mode, method):
     data = paper1[method]
     idx, _ = p1_on_orchestrator_grid(run, data, P1_STEP)
     assert len(idx) == int(round(P1_STOP / 0.02)) + 1
-    for name in ("vehicle.v", "supply.v_dc", "motor_1.i_a", "motor_1.i_f", "motor_2.i_a", "motor_2.i_f",
-                 "vehicle.x", "controller.torque_ref"):
-        ref = data[name].to_numpy()
-        diff = np.max(np.abs(run[name][idx] - ref)) / np.max(np.abs(ref))
+    for name, diff in paper1_container_against_the_orchestrator(mode, method).items():
         assert diff <= TOL_P1_SAME_SCHEDULE, f"{mode} {name}: {diff:.3g}"
     for name in ("motor_1.reversal_phase", "supply.contactor_closed"):
         assert np.array_equal(run[name][idx].astype(int), data[name].to_numpy().astype(int)), name

@@ -30,7 +30,10 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import functools
+import json
 import math
+import os
 import re
 import subprocess
 import sys
@@ -38,6 +41,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from string import Formatter
 from typing import Callable
+
+import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
@@ -226,10 +231,6 @@ def replace_section(readme: str, name: str, text: str) -> str:
 
 # ---- measurements: the shipped scenarios ------------------------------------------------------
 
-import functools  # noqa: E402
-
-import numpy as np  # noqa: E402
-
 #: the shipped scenarios of the table, in its order
 TABLE_SCENARIOS = ("paper1", "realistic1", "paper2", "realistic2")
 #: the slip band of the settling times: |slip - lambda*| within this fraction of lambda*
@@ -282,7 +283,6 @@ def sample_interval(data) -> float:
 
 def rail_windows(name: str) -> list[tuple[int, float, float]]:
     """(condition, start, end) of each rail window [s], from the scenario's rail signal."""
-    import json
     from orchestrator.scenario import builtin_scenarios
     doc = json.loads(builtin_scenarios()[name].read_text())
     rail = next(sig for sig in doc["signals"].values() if "vehicle.rail_condition" in sig["to"])
@@ -495,6 +495,11 @@ def agreement(value: float) -> Number:
     return num(value, "agreement", sci(value))
 
 
+def within_phrase(value: float) -> list:
+    """'bit for bit' for a difference of exactly 0, else 'within 4.5e-4'."""
+    return ["bit for bit"] if value == 0.0 else fill("within {v}", v=agreement(value))
+
+
 def differences_phrase(diffs: dict[str, float]) -> list:
     """'v 6e-12 m/s, omega_w 4.5e-4 rad/s, slip 9.5e-8'."""
     parts = [join(f"{SHORT[k]} ", [agreement(v)], f" {UNITS[k]}" if UNITS[k] else "") for k, v in diffs.items()]
@@ -536,6 +541,21 @@ def cs_me_cell() -> list:
                 v=agreement(value), where=f"{model}.{variable}")
 
 
+def container_cell() -> list:
+    """The containers against our runs at the same step (tests/test_interop_container.py
+    builds and runs them)."""
+    from test_interop_container import (paper1_container_against_the_orchestrator,
+                                        sequential_container_against_the_orchestrator)
+    paper2 = sequential_container_against_the_orchestrator()
+    paper1 = {method: max(paper1_container_against_the_orchestrator(mode, method).values())
+              for mode, method in (("parallel", "jacobi"), ("sequential", "gauss-seidel"))}
+    return fill("the orchestrator's runs at the same step, relative to each signal's largest value: paper 2 "
+                "(sequential schedule against Gauss-Seidel) {p2}; paper 1 (first 20 s, every real output) {j} "
+                "of Jacobi (parallel schedule) and {g} of Gauss-Seidel (sequential)",
+                p2=within_phrase(max(paper2.values())), j=within_phrase(paper1["jacobi"]),
+                g=within_phrase(paper1["gauss-seidel"]))
+
+
 def twin_cell() -> list:
     from interop_agreement import build_twin, twin_comparison
     fmu, output = build_twin()
@@ -564,8 +584,7 @@ def interop_table() -> list:
          "(t=0)\""],
         ["fmucontainer + fmpy", "paper 2 (VehicleDynamics + SlipController) and paper 1 (all four FMUs, MotorGroup "
          "twice) as one FMU",
-         "the orchestrator's Jacobi/Gauss-Seidel runs at the same step within 1e-9 of each signal's largest value "
-         "(the tests' bound; not measured by `tools/readme_numbers.py`)",
+         container_cell(),
          "CS only; no units on the container's variables; default instance names \"X-1.fmu\" break the structured "
          "names; loops initialized without the loop values; default stopTime from the first FMU"],
         ["fmpy.build from `sources/`", "each FMU, FMI 2.0 and 3.0, binary stripped and rebuilt",
@@ -591,7 +610,7 @@ SECTIONS: dict[str, Callable[[], list[Piece]]] = {"scenarios": scenarios_section
 def run_script(args: list[str]) -> str:
     """A benchmark script's standard output (its progress lines included)."""
     proc = subprocess.run([sys.executable, *args], cwd=REPO, capture_output=True, text=True,
-                          env={**__import__("os").environ, "PYTHONPATH": str(REPO)})
+                          env={**os.environ, "PYTHONPATH": str(REPO)})
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(args)} failed:\n{proc.stderr[-3000:]}")
     return proc.stdout
