@@ -46,7 +46,9 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
-sys.path.insert(0, str(REPO / "tests"))  # interop_agreement: shared with the interop tests
+# the source tree's orchestrator (as pytest imports it; its FMUs are the installed build's)
+# and the tests' measurement functions (tests/interop_agreement.py, shared with the interop tests)
+sys.path[:0] = [str(REPO), str(REPO / "tests")]
 
 #: the sections checked against the current build (cheap and deterministic)
 CHECKED = ("scenarios", "interop")
@@ -213,7 +215,7 @@ def _bounds(readme: str, name: str) -> tuple[int, int]:
     start = readme.find(begin)
     stop = readme.find(end)
     if start < 0 or stop < start:
-        raise KeyError(f"README.md has no section {begin.strip()} ... {end}")
+        raise KeyError(f"no section {begin.strip()} ... {end}")
     return start + len(begin), stop
 
 
@@ -673,12 +675,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.benchmarks and not args.write:
         p.error("--benchmarks goes with --write (benchmark numbers are never checked)")
     readme = README.read_text()
+    try:  # every section's markers, before minutes of measuring
+        for name in (*CHECKED, *BENCHMARKS):
+            read_section(readme, name)
+    except KeyError as e:
+        print(f"error: {README}: {e.args[0]}", file=sys.stderr)
+        return 2
     if not args.write:
-        try:
-            problems = check(readme)
-        except KeyError as e:
-            print(f"error: {README}: {e.args[0]}", file=sys.stderr)
-            return 2
+        problems = check(readme)
         for line in problems:
             print(line)
         print("README numbers: " + ("differ from the current build" if problems else "as measured"))
