@@ -415,10 +415,14 @@ def slip_window(name: str, cond: int, start: float, end: float) -> list:
 
 def slip_rows(name: str) -> list:
     data = scenario_run(name).data
-    lam = float(np.median(data["controller.lambda_opt"].to_numpy()[data["vehicle.rail_condition"].to_numpy() == 0]))
-    head = fill("slip against lambda* (dry {l}) in each window, band {b} % of lambda*: ",
-                l=num(lam, "slip", sig(lam, 3)), b=fixed(100 * SLIP_BAND, 0))
-    return join(head, join(*[slip_window(name, *w) for w in rail_windows(name)], sep="; "))
+    t = data.index.to_numpy()
+    # windows with recorded rows after their change (a window shorter than a row has none)
+    windows = [w for w in rail_windows(name) if np.count_nonzero((t > w[1] + 1e-9) & (t <= w[2] + 1e-9)) > 1]
+    first = windows[0][0]
+    lam = float(np.median(data["controller.lambda_opt"].to_numpy()[data["vehicle.rail_condition"].to_numpy() == first]))
+    head = fill("slip against lambda* ({c} {l}) in each window, band {b} % of lambda*: ",
+                c=RAIL_NAMES.get(first, str(first)), l=num(lam, "slip", sig(lam, 3)), b=fixed(100 * SLIP_BAND, 0))
+    return join(head, join(*[slip_window(name, *w) for w in windows], sep="; "))
 
 
 def paper2_numbers() -> list:
