@@ -132,27 +132,23 @@ def test_cosimulation_and_model_exchange_agree(model_identifier, fmu_path):
     trajectories: both integrate the same equations, so any disagreement beyond the
     solvers' tolerance is a framework bug (events, state handling). Each output the
     comparison covers moves during the exercise (otherwise it would compare nothing);
-    those that cannot move equal their equation's value in both."""
-    path = str(fmu_path(model_identifier))
-    ex = EXERCISES[model_identifier]
-    from fmpy import read_model_description
-    md = read_model_description(path)
-    kw = dict(stop_time=ex.stop_time, output_interval=ex.step, start_values=ex.start_values,
-              input=input_signal(ex, md), output=list(ex.outputs))
-    cs = simulate_fmu(path, fmi_type="CoSimulation", step_size=ex.step, **kw)
-    me = simulate_fmu(path, fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-7, **kw)
+    those that cannot move equal their equation's value in both. The runs and the
+    agreement are measured in tests/interop_agreement.py, which the README's figure
+    comes from too."""
+    from interop_agreement import cs_me_agreement, cs_me_runs
+    cs, me = cs_me_runs(model_identifier)
     t = cs["time"]
     constant = constant_outputs(model_identifier)
-    for name in ex.outputs:
+    agreement = cs_me_agreement(model_identifier)
+    for name in EXERCISES[model_identifier].outputs:
         a = cs[name]
-        b = np.interp(t, me["time"], me[name])
         if name in constant:
+            b = np.interp(t, me["time"], me[name])
             assert a == pytest.approx(constant[name], rel=1e-12, abs=1e-12), name
             assert b == pytest.approx(constant[name], rel=1e-12, abs=1e-12), name
             continue
-        excursion = np.ptp(a)
-        assert excursion >= MIN_EXCURSION * np.max(np.abs(a)), f"{name} never moved: the exercise is too weak"
-        err = np.max(np.abs(a - b)) / excursion
+        assert np.ptp(a) >= MIN_EXCURSION * np.max(np.abs(a)), f"{name} never moved: the exercise is too weak"
+        err = agreement[name]
         assert err < CS_ME_TOLERANCE, f"{model_identifier}.{name}: CS and ME differ by {err:.2e} of its range"
 
 
