@@ -208,11 +208,16 @@ def cs_me_runs(model_identifier: str):
     return cs, me
 
 
+#: an output counts as moving when its range is at least this share of its largest
+#: magnitude; outputs that move less (round-off) are compared against their equations
+#: in tests/test_fmu_conformance.py instead
+MIN_EXCURSION = 1e-3
+
+
 @functools.cache
 def cs_me_agreement(model_identifier: str) -> dict[str, float]:
     """max |CS - ME| over the output's range (max - min of the CS run) per output of
-    the FMU's exercise that moves; outputs that stay constant are left out (their
-    test checks them against their equations)."""
+    the FMU's exercise that moves (MIN_EXCURSION); the others are left out."""
     from fmu_exercise import EXERCISES
 
     cs, me = cs_me_runs(model_identifier)
@@ -220,6 +225,6 @@ def cs_me_agreement(model_identifier: str) -> dict[str, float]:
     for name in EXERCISES[model_identifier].outputs:
         a = cs[name]
         b = np.interp(cs["time"], me["time"], me[name])
-        if np.ptp(a) > 0:
+        if np.ptp(a) >= MIN_EXCURSION * np.max(np.abs(a)):
             out[name] = float(np.max(np.abs(a - b)) / np.ptp(a))
     return out

@@ -22,6 +22,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 from fmu_exercise import EXERCISES, Loaded, input_signal, start_cs
+from interop_agreement import MIN_EXCURSION
 
 FMUTOOL = shutil.which("fmutool") or str(Path(sys.executable).with_name("fmutool"))
 
@@ -108,9 +109,8 @@ fmi2GetBooleanStatus fmi2GetStringStatus""".split()
 #: p_line through the pre-charge; every other output below 1.4e-6; this test's err
 #: printed for each output); the tolerance is 10 times that
 CS_ME_TOLERANCE = 5e-5
-#: an output counts as moving when its range is at least this share of its largest
-#: magnitude (the smallest in the exercises: VehicleDynamics.f_resistance, 2.1e-2)
-MIN_EXCURSION = 1e-3
+# An output counts as moving when its range is at least MIN_EXCURSION of its largest
+# magnitude (the smallest in the exercises: VehicleDynamics.f_resistance, 2.1e-2).
 #: SlipController outputs that are functions of the exercise's constant inputs only:
 #: checked against their equations instead (Table 1 dry rail, r0 = 0.34 m)
 DRY = (0.4048, 2.0148, 0.0751)
@@ -135,7 +135,7 @@ def test_cosimulation_and_model_exchange_agree(model_identifier, fmu_path):
     those that cannot move equal their equation's value in both. The runs and the
     agreement are measured in tests/interop_agreement.py, which the README's figure
     comes from too."""
-    from interop_agreement import cs_me_agreement, cs_me_runs
+    from interop_agreement import cs_me_agreement, cs_me_runs  # noqa: PLC0415 (shared, cached)
     cs, me = cs_me_runs(model_identifier)
     t = cs["time"]
     constant = constant_outputs(model_identifier)

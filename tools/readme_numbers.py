@@ -243,9 +243,10 @@ RAIL_NAMES = {0: "dry", 1: "wet", 2: "low"}
 #: what each scenario's table row says, before its numbers
 WHAT = {
     "paper1": "Fig 4 to 13: 270 s, literal Table 1 drive (Rq = 1.128 Ohm), profile +0.35, +0.12, 0, -0.035, "
-              "60 m curve, 2 permille grade, braking; ideal excitation source (decision 13)",
+              "60 m curve, 2 permille grade, braking; ideal excitation source (decision 13); what the drive cannot "
+              "brake now (inside its torque deadband, during a field reversal) the mechanical brake gives (decision 26)",
     "realistic1": "same timeline, Rq = 0.1128 Ohm, fields fed from the DC link, per-unit adhesion (creep near 1 %), "
-                  "up to 20 m/s (72 km/h), regenerative braking, track data over position",
+                  "up to 20 m/s (72 km/h), regenerative braking (torque deadband 50 N.m, decision 22), track data over position",
     "paper2": "Fig 14 to 18: super-twisting slip control from V = {v0} m/s, omega_w = {w0} rad/s; {rails}. "
               "Literal, unsaturated Eq 19 (decision 15): it runs away by design",
     "realistic2": "the same slip control on the real drive (decision 25): both MotorGroups on the PowerSupply, "
@@ -352,6 +353,11 @@ def field_energy(name: str) -> list:
     return []
 
 
+def mechanical_brake_energy(name: str) -> list:
+    s = scenario_run(name).summary
+    return fill("; {e} MJ into the mechanical brake", e=mega_joule(s["energy_mechanical_brake_J"]))
+
+
 def drive_row(name: str) -> list:
     """paper1, realistic1: distance, speed, stop, energies, peak currents, residual."""
     s = scenario_run(name).summary
@@ -362,7 +368,7 @@ def drive_row(name: str) -> list:
     return join(
         fill("{d} km, top speed {v} m/s, ", d=num(s["distance_m"] / 1e3, "distance", sig(s["distance_m"] / 1e3)),
              v=num(s["top_speed_m_s"], "speed", sig(s["top_speed_m_s"]))),
-        stops, "; ", line_energy(name), field_energy(name), "; ", peak_armature(name), ", ", peak_line(name),
+        stops, "; ", line_energy(name), field_energy(name), mechanical_brake_energy(name), "; ", peak_armature(name), ", ", peak_line(name),
         fill("; energy balance residual {r} of the net line energy",
              r=num(abs(s["energy_balance_residual_relative"]), "residual",
                    sci(abs(s["energy_balance_residual_relative"])))),
