@@ -23,6 +23,32 @@ class Mutant:
 
 
 MUTANTS = [
+    # -- the four faults the issue found hidden by closed loops, each against the
+    # -- scenario-level or reference tests alone (the FMU tests catch them too, below) --
+    Mutant(
+        "step-multiple-ignored-vs-reference", "orchestrator/master.py",
+        "StepEntry(multiple, multiple * sc.step_s,",
+        "StepEntry(1, sc.step_s,",
+        ("tests/test_master_reference.py::test_multi_rate_controller_is_a_sample_and_hold",),
+        "step_multiple ignored, caught by the hand-written fmpy reference loop (sample-and-hold)"),
+    Mutant(
+        "gauss-seidel-reversed-vs-reference", "orchestrator/exchange.py",
+        "return list(self.gauss_seidel_order) if",
+        "return list(reversed(self.gauss_seidel_order)) if",
+        ("tests/test_master_reference.py::test_gauss_seidel_in_the_stated_order_is_the_reference",),
+        "Gauss-Seidel order reversed, caught by the hand-written fmpy reference loop"),
+    Mutant(
+        "motor-torque-halved-in-paper1", "fmus_src/MotorGroup/model.c",
+        "m->torque = 2.0 * m->Kt * phi * m->i_a;",
+        "m->torque = m->Kt * phi * m->i_a;",
+        ("tests/test_orchestrator_paper1.py",),
+        "the group torque halved, caught by the paper1/realistic1 scenario tests (the closed loop hid it before)"),
+    Mutant(
+        "line-r1-doubled-in-paper1", "fmus_src/PowerSupply/model.c",
+        "m->contactor_closed ? m->R1 :",
+        "m->contactor_closed ? 2.0 * m->R1 :",
+        ("tests/test_orchestrator_paper1.py",),
+        "the line resistance R1 doubled, caught by the paper1/realistic1 scenario tests (line loss against R1 i_line^2)"),
     # -- the master: step multiple, Gauss-Seidel order, signal timing and interpolation --
     Mutant(
         "master-step-multiple-ignored", "orchestrator/master.py",
