@@ -101,8 +101,8 @@ def work_libcosim(ssp: str, step_s: float, stop_s: float, decimation: int) -> di
 def work_container(container: str, step_s: float, stop_s: float, decimation: int) -> dict:
     import fmpy
 
-    sys.path.insert(0, str(REPO / "tests"))
-    from test_interop_container import P1_OUTPUTS, _log_message, p1_inputs
+    sys.path.insert(0, str(REPO))
+    from tools.agreement.containers import P1_OUTPUTS, log_message as _log_message, p1_inputs
 
     def clocks(stop: float) -> tuple[float, float]:
         inputs = p1_inputs(Path(container), stop)
@@ -144,8 +144,8 @@ def build_inputs(folder: Path, steps: list[float], stop_s: float) -> dict:
     from orchestrator.api import prepare
     from orchestrator.fmus import fmu_path
 
-    sys.path.insert(0, str(REPO / "tests"))
-    from test_interop_container import PAPER1, build_container, p1_description
+    sys.path.insert(0, str(REPO))
+    from tools.agreement.containers import PAPER1, build_container, p1_description
 
     folder.mkdir(parents=True, exist_ok=True)
     for m in sorted({c["fmu"] for c in PAPER1["components"].values()}):

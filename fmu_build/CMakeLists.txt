@@ -298,7 +298,7 @@ foreach(M IN LISTS FMU_MODELS)
 endforeach()
 
 # platforms.json: the binaries (folder and library suffix) every archive of this build
-# holds, and why the win64 DLLs are there or not (tests/test_windows_binaries.py).
+# holds, and why the win64 DLLs are there or not (tests/fmus/test_windows_binaries.py).
 set(_entries "")
 foreach(V IN LISTS FMI_VERSIONS)
   set(_entry "\"${FMI${V}_PLATFORM}\": \"${FMU_LIBRARY_SUFFIX}\"")

@@ -1,4 +1,4 @@
-"""The curated mutants of the mutation check (tools/mutation_check.py, issue 14).
+"""The curated mutants of the mutation check (tools/mutation_check.py).
 
 Each mutant is one plausible fault: an exact snippet of one file (it must occur
 exactly once, so a change to the code makes the list fail loudly instead of rotting)
@@ -29,33 +29,33 @@ MUTANTS = [
         "step-multiple-ignored-vs-reference", "orchestrator/master.py",
         "StepEntry(multiple, multiple * sc.step_s,",
         "StepEntry(1, sc.step_s,",
-        ("tests/test_master_reference.py::test_multi_rate_controller_is_a_sample_and_hold",),
+        ("tests/orchestrator/test_master_reference.py::test_multi_rate_controller_is_a_sample_and_hold",),
         "step_multiple ignored, caught by the hand-written fmpy reference loop (sample-and-hold)"),
     Mutant(
         "gauss-seidel-reversed-vs-reference", "orchestrator/exchange.py",
         "return list(self.gauss_seidel_order) if",
         "return list(reversed(self.gauss_seidel_order)) if",
-        ("tests/test_master_reference.py::test_gauss_seidel_in_the_stated_order_is_the_reference",),
+        ("tests/orchestrator/test_master_reference.py::test_gauss_seidel_in_the_stated_order_is_the_reference",),
         "Gauss-Seidel order reversed, caught by the hand-written fmpy reference loop"),
     Mutant(
         "motor-torque-halved-in-paper1", "fmus_src/MotorGroup/model.c",
         "m->torque = 2.0 * m->Kt * phi * m->i_a;",
         "m->torque = m->Kt * phi * m->i_a;",
-        ("tests/test_orchestrator_paper1.py",),
+        ("tests/scenarios/test_paper1.py",),
         "the group torque halved, caught by the paper1/realistic1 scenario tests (the closed loop hid it before)"),
     Mutant(
         "line-r1-doubled-in-paper1", "fmus_src/PowerSupply/model.c",
         "m->contactor_closed ? m->R1 :",
         "m->contactor_closed ? 2.0 * m->R1 :",
-        ("tests/test_orchestrator_paper1.py",),
+        ("tests/scenarios/test_paper1.py",),
         "the line resistance R1 doubled, caught by the paper1/realistic1 scenario tests (line loss against R1 i_line^2)"),
     # -- the master: step multiple, Gauss-Seidel order, signal timing and interpolation --
     Mutant(
         "master-step-multiple-ignored", "orchestrator/master.py",
         "StepEntry(multiple, multiple * sc.step_s,",
         "StepEntry(1, sc.step_s,",
-        ("tests/test_master_fake.py::test_a_component_with_step_multiple_3",
-         "tests/test_engines.py::test_multi_rate_identical_on_both_engines"),
+        ("tests/orchestrator/test_master_fake.py::test_a_component_with_step_multiple_3",
+         "tests/orchestrator/test_engines.py::test_multi_rate_identical_on_both_engines"),
         "the master plans every component at the base step, ignoring step_multiple (both engines)"),
     Mutant(
         "kernel-step-multiple-ignored", "orchestrator/native/kernel.c",
@@ -65,7 +65,7 @@ MUTANTS = [
         """            /* Jacobi: all advance from the same exchanged values, then all publish */
             for (i = 0; i < n; i++) {
                 int64_t m = 1;""",
-        ("tests/test_engines.py::test_multi_rate_identical_on_both_engines",),
+        ("tests/orchestrator/test_engines.py::test_multi_rate_identical_on_both_engines",),
         "the native kernel (the default engine) advances every Jacobi component at every base step"),
     Mutant(
         "python-jacobi-publishes-early", "orchestrator/master.py",
@@ -82,163 +82,163 @@ MUTANTS = [
             do_step(t, h_m if k + m <= n else (n - k) * h)
             get_outputs(t_next)
 """,
-        ("tests/test_master_fake.py::test_which_value_each_component_sees",),
+        ("tests/orchestrator/test_master_fake.py::test_which_value_each_component_sees",),
         "the Python Jacobi loop publishes each component's outputs as soon as it stepped (Gauss-Seidel in declaration order)"),
     Mutant(
         "kernel-gauss-seidel-as-jacobi", "orchestrator/native/kernel.c",
         "if (plan->gauss_seidel) {",
         "if (0) {",
-        ("tests/test_engines.py::test_shipped_scenario_identical_on_both_engines[paper2-gauss-seidel]",),
+        ("tests/orchestrator/test_engines.py::test_shipped_scenario_identical_on_both_engines[paper2-gauss-seidel]",),
         "the native kernel steps a Gauss-Seidel run as Jacobi (each component sees last step's outputs)"),
     Mutant(
         "gauss-seidel-order-reversed", "orchestrator/exchange.py",
         "return list(self.gauss_seidel_order) if",
         "return list(reversed(self.gauss_seidel_order)) if",
-        ("tests/test_master_fake.py::test_gauss_seidel_follows_the_system_order",
-         "tests/test_orchestrator_paper1.py::test_jacobi_agrees_with_gauss_seidel"),
+        ("tests/orchestrator/test_master_fake.py::test_gauss_seidel_follows_the_system_order",
+         "tests/scenarios/test_paper1.py::test_jacobi_agrees_with_gauss_seidel"),
         "Gauss-Seidel steps the components in the reverse of the connection order (both engines)"),
     Mutant(
         "signal-step-table-linear", "orchestrator/signals.py",
         'if interpolation == "step":',
         'if interpolation == "zero-order-hold":',
-        ("tests/test_orchestrator_units.py::test_step_table_holds_value_from_its_time",),
+        ("tests/orchestrator/test_units.py::test_step_table_holds_value_from_its_time",),
         "a step (zero-order hold) signal table is interpolated linearly"),
     Mutant(
         "signal-python-one-step-late", "orchestrator/master.py",
         "buffer[slot] = function(t_next if position_slot is None else real[position_slot])",
         "buffer[slot] = function(t_next - self.step_s if position_slot is None else real[position_slot])",
-        ("tests/test_engines.py::test_fmu_error_reported_alike_by_both_engines",),
+        ("tests/orchestrator/test_engines.py::test_fmu_error_reported_alike_by_both_engines",),
         "the Python engine writes each time table's value one base step late"),
     Mutant(
         "signal-kernel-one-step-early", "orchestrator/native/kernel.c",
         "double x = s->position_slot < 0 ? t : plan->real[s->position_slot];",
         "double x = s->position_slot < 0 ? t + plan->h : plan->real[s->position_slot];",
-        ("tests/test_engines.py::test_fmu_error_reported_alike_by_both_engines",),
+        ("tests/orchestrator/test_engines.py::test_fmu_error_reported_alike_by_both_engines",),
         "the native kernel writes each time table's value one base step early"),
     Mutant(
         "signal-kernel-step-at-breakpoint-late", "orchestrator/native/kernel.c",
         "if (x < xs[mid]) hi = mid;",
         "if (x <= xs[mid]) hi = mid;",
-        ("tests/test_engines.py::test_shipped_scenario_identical_on_both_engines[paper2-jacobi]",),
+        ("tests/orchestrator/test_engines.py::test_shipped_scenario_identical_on_both_engines[paper2-jacobi]",),
         "the kernel's table search is bisect_left: a step table reaches a breakpoint's value one step late"),
     # -- PowerSupply --------------------------------------------------------------------
     Mutant(
         "powersupply-r1-doubled", "fmus_src/PowerSupply/model.c",
         "m->contactor_closed ? m->R1 :",
         "m->contactor_closed ? 2.0 * m->R1 :",
-        ("tests/test_powersupply.py",),
+        ("tests/fmus/test_powersupply.py",),
         "the line resistance R1 (Table 1) counted twice with the contactor closed"),
     Mutant(
         "powersupply-load-2-sign", "fmus_src/PowerSupply/model.c",
         "m->i_line - m->i_load_1 - m->i_load_2 - i_br",
         "m->i_line - m->i_load_1 + m->i_load_2 - i_br",
-        ("tests/test_powersupply.py",),
+        ("tests/fmus/test_powersupply.py",),
         "the second motor group's current charges the filter capacitor instead of drawing from it (Eq 17)"),
     Mutant(
         "powersupply-regenerated-energy-sign", "fmus_src/PowerSupply/model.c",
         "m->der_e_regen = m->i_line < 0 ? -m->p_line : 0.0;",
         "m->der_e_regen = m->i_line < 0 ? m->p_line : 0.0;",
-        ("tests/test_powersupply.py",),
+        ("tests/fmus/test_powersupply.py",),
         "the energy returned to the line counted negative (e_regen integrates -u_line i_line while i_line < 0)"),
     # -- MotorGroup ---------------------------------------------------------------------
     Mutant(
         "motorgroup-torque-halved", "fmus_src/MotorGroup/model.c",
         "m->torque = 2.0 * m->Kt * phi * m->i_a;",
         "m->torque = m->Kt * phi * m->i_a;",
-        ("tests/test_motorgroup.py::test_locked_rotor_torque_at_460_A",),
+        ("tests/fmus/test_motorgroup.py::test_locked_rotor_torque_at_460_A",),
         "the group torque of one motor instead of two (Eq 15: 2 Kt phi i_a)"),
     Mutant(
         "motorgroup-braking-dc-current-sign", "fmus_src/MotorGroup/model.c",
         "i_dc = dir > 0 ? duty * m->i_a : -(1.0 - duty) * m->i_a;",
         "i_dc = dir > 0 ? duty * m->i_a : (1.0 - duty) * m->i_a;",
-        ("tests/test_motorgroup.py::test_field_reversal_sequence_and_regenerative_braking",
-         "tests/test_motorgroup.py::test_energy_audit_of_the_averaged_model"),
+        ("tests/fmus/test_motorgroup.py::test_field_reversal_sequence_and_regenerative_braking",
+         "tests/fmus/test_motorgroup.py::test_energy_audit_of_the_averaged_model"),
         "electric braking draws current from the DC link instead of returning it (decision 11)"),
     Mutant(
         "motorgroup-series-field-resistance-missing", "fmus_src/MotorGroup/model.c",
         "const double r = m->Rq + m->R2, l = m->Lq + m->L2;",
         "const double r = m->Rq, l = m->Lq + m->L2;",
-        ("tests/test_motorgroup.py",),
+        ("tests/fmus/test_motorgroup.py",),
         "the armature circuit without the series resistance R2 (Rq + R2 in the armature equation)"),
     Mutant(
         "motorgroup-emf-of-one-motor", "fmus_src/MotorGroup/model.c",
         "e_b = 2.0 * m->Ke * phi * m->omega_m;",
         "e_b = m->Ke * phi * m->omega_m;",
-        ("tests/test_motorgroup.py",),
+        ("tests/fmus/test_motorgroup.py",),
         "the induced voltage of one motor instead of the two in series (e_b = 2 Ke phi omega_m)"),
     # -- VehicleDynamics ----------------------------------------------------------------
     Mutant(
         "vehicledynamics-gradient-percent", "fmus_src/VehicleDynamics/model.c",
         "sin(atan(m->gradient / 1000.0))",
         "sin(atan(m->gradient / 100.0))",
-        ("tests/test_vehicledynamics.py",),
+        ("tests/fmus/test_vehicledynamics.py",),
         "the gradient read in percent instead of permille (Eq 8, decision 5)"),
     Mutant(
         "vehicledynamics-drag-linear", "fmus_src/VehicleDynamics/model.c",
         "f_aero = m->k2 * V * fabs(V);",
         "f_aero = m->k2 * V;",
-        ("tests/test_vehicledynamics.py",),
+        ("tests/fmus/test_vehicledynamics.py",),
         "aerodynamic drag proportional to V instead of V^2 (Eq 7)"),
     Mutant(
         "vehicledynamics-second-torque-ignored", "fmus_src/VehicleDynamics/model.c",
         "const double Te = m->torque_1 + m->torque_2;",
         "const double Te = 2.0 * m->torque_1;",
-        ("tests/test_vehicledynamics.py",),
+        ("tests/fmus/test_vehicledynamics.py",),
         "the total motor torque taken as twice the first group's (Eq 10: Te = torque_1 + torque_2)"),
     Mutant(
         "vehicledynamics-brake-without-stiction", "fmus_src/VehicleDynamics/model.c",
         "f_brake = m->f_brake * s;",
         "f_brake = m->f_brake;",
-        ("tests/test_vehicledynamics.py",),
+        ("tests/fmus/test_vehicledynamics.py",),
         "the mechanical brake force without the stiction band: it pushes a stopped vehicle backwards (decision 7)"),
     # -- SlipController -----------------------------------------------------------------
     Mutant(
         "slipcontroller-optimal-wheel-speed-sign", "fmus_src/SlipController/model.c",
         "m->omega_w_opt = (1.0 + m->lambda_opt) * m->v / m->r0;",
         "m->omega_w_opt = (1.0 - m->lambda_opt) * m->v / m->r0;",
-        ("tests/test_slipcontroller.py",),
+        ("tests/fmus/test_slipcontroller.py",),
         "the slip error of Eq 21 against (1 - lambda*) V/r0, a braking slip, instead of (1 + lambda*) V/r0"),
     Mutant(
         "slipcontroller-torque-not-split", "fmus_src/SlipController/model.c",
         "m->torque_ref = 0.5 * te_sat;",
         "m->torque_ref = te_sat;",
-        ("tests/test_slipcontroller.py",),
+        ("tests/fmus/test_slipcontroller.py",),
         "the Eq 19 torque Te given to each motor group instead of Te/2 (decision 15)"),
     Mutant(
         "slipcontroller-integral-exponent", "fmus_src/SlipController/model.c",
         "pow(fabs(e), m->beta)",
         "pow(fabs(e), m->alpha)",
-        ("tests/test_slipcontroller.py",),
+        ("tests/fmus/test_slipcontroller.py",),
         "the integral term of Eq 19 with the exponent alpha of the proportional term instead of beta"),
     Mutant(
         "slipcontroller-brake-force-of-one-group", "fmus_src/SlipController/model.c",
         "const double t_to_f = 2.0 * m->ng / m->r0;",
         "const double t_to_f = m->ng / m->r0;",
-        ("tests/test_slipcontroller.py",),
+        ("tests/fmus/test_slipcontroller.py",),
         "the braking demand beyond the electric limit turned into a rim force for one motor group, not two"),
     Mutant(
         "adhesion-a3-sign", "fmus_src/common/burckhardt.h",
         "double mu = p->a1 * (1.0 - exp(-p->a2 * s)) - p->a3 * s;",
         "double mu = p->a1 * (1.0 - exp(-p->a2 * s)) + p->a3 * s;",
-        ("tests/test_vehicledynamics.py", "tests/test_slipcontroller.py"),
+        ("tests/fmus/test_vehicledynamics.py", "tests/fmus/test_slipcontroller.py"),
         "the Burckhardt curve's linear term added instead of subtracted (Eq 12; VehicleDynamics and SlipController)"),
     # -- SignalSource -------------------------------------------------------------------
     Mutant(
         "signalsource-linear-as-step", "fmus_src/SignalSource/model.c",
         "y1 = by(m, c, i);",
         "y1 = by(m, c, i - 1);",
-        ("tests/test_signalsource.py",),
+        ("tests/fmus/test_signalsource.py",),
         "SignalSource reads a linear segment's end value from its start breakpoint: the table holds its value (signal interpolation)"),
     Mutant(
         "signalsource-step-one-breakpoint-late", "fmus_src/SignalSource/model.c",
         "if (i < n) next = fmin(next, bx(m, c, i));",
         "if (i + 1 < n) next = fmin(next, bx(m, c, i + 1));",
-        ("tests/test_signalsource.py",),
+        ("tests/fmus/test_signalsource.py",),
         "SignalSource schedules its time event one breakpoint too far: a step table changes late (signal timing)"),
     Mutant(
         "signalsource-integer-truncated", "fmus_src/SignalSource/model.c",
         "return (int)lround(y);",
         "return (int)y;",
-        ("tests/test_signalsource.py",),
+        ("tests/fmus/test_signalsource.py",),
         "SignalSource's Integer outputs truncate instead of rounding to the nearest"),
 ]

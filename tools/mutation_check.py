@@ -1,4 +1,4 @@
-"""Mutation check: do the tests catch the faults they are there to catch? (issue 14)
+"""Mutation check: do the tests catch the faults they are there to catch?
 
 Applies each mutant of tools/mutants.py (one exact text replacement) to a scratch copy
 of the repository, rebuilds only what the mutant changed, runs only the tests that

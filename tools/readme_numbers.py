@@ -12,7 +12,7 @@ measured fact, such as "braking") filled from the measurements. Sections:
 * ``scenarios``: the table of shipped scenarios (README "Running scenarios"), from
   ``orchestrator.run`` of paper1, realistic1, paper2, realistic2;
 * ``interop``: the table "Which tool ran what", its agreement figures measured by
-  ``tests/interop_agreement.py`` (the functions the interop tests assert bounds on);
+  ``tools/agreement/`` (the functions the interop tests assert bounds on);
 * ``benchmark``, ``study-benchmark``, ``coupling-accuracy``: the outputs of
   benchmarks/compare_masters.py, bench_study.py and coupling_accuracy.py. They take
   minutes and their times depend on the machine, so they are regenerated only with
@@ -23,7 +23,7 @@ measured fact, such as "braking") filled from the measurements. Sections:
     python tools/readme_numbers.py --write --benchmarks  # and run the benchmarks (about 20 min)
 
 ``--check`` compares each number of a checked section with the measurement within the
-tolerance of its kind (TOLERANCES) and every word exactly; tests/test_readme_numbers.py
+tolerance of its kind (TOLERANCES) and every word exactly; tests/tooling/test_readme_numbers.py
 does the same.
 """
 from __future__ import annotations
@@ -47,8 +47,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
 # the source tree's orchestrator (as pytest imports it; its FMUs are the installed build's)
-# and the tests' measurement functions (tests/interop_agreement.py, shared with the interop tests)
-sys.path[:0] = [str(REPO), str(REPO / "tests")]
+# and the measurement functions the interop tests share (tools/agreement/)
+sys.path[:0] = [str(REPO)]
 
 #: the sections checked against the current build (cheap and deterministic)
 CHECKED = ("scenarios", "interop")
@@ -519,7 +519,7 @@ def differences_phrase(diffs: dict[str, float]) -> list:
 
 
 def libcosim_cell() -> list:
-    from interop_agreement import LIBCOSIM_VARIABLES, libcosim_comparison
+    from tools.agreement import LIBCOSIM_VARIABLES, libcosim_comparison
     parts = []
     for name in LIBCOSIM_VARIABLES:
         measured = libcosim_comparison(name)
@@ -534,7 +534,7 @@ def libcosim_cell() -> list:
 
 
 def fmpy_ssp_cell() -> list:
-    from interop_agreement import fmpy_ssp_comparison
+    from tools.agreement import fmpy_ssp_comparison
     measured = fmpy_ssp_comparison()
     if measured.result is None:
         raise RuntimeError(f"fmpy simulate_ssp failed on paper2: {measured.log[-2000:]}")
@@ -543,7 +543,7 @@ def fmpy_ssp_cell() -> list:
 
 
 def cs_me_cell() -> list:
-    from interop_agreement import cs_me_agreement
+    from tools.agreement import cs_me_agreement
     from orchestrator.fmus import MODEL_IDENTIFIERS, UTILITY_IDENTIFIERS
     worst = {model: max(cs_me_agreement(model).items(), key=lambda kv: kv[1])
              for model in MODEL_IDENTIFIERS + UTILITY_IDENTIFIERS}
@@ -554,9 +554,9 @@ def cs_me_cell() -> list:
 
 
 def container_cell() -> list:
-    """The containers against our runs at the same step (tests/test_interop_container.py
+    """The containers against our runs at the same step (tests/interop/test_fmucontainer.py
     builds and runs them)."""
-    from test_interop_container import (paper1_container_against_the_orchestrator,
+    from tools.agreement.containers import (paper1_container_against_the_orchestrator,
                                         sequential_container_against_the_orchestrator)
     paper2 = sequential_container_against_the_orchestrator()
     paper1 = {method: max(paper1_container_against_the_orchestrator(mode, method).values())
@@ -569,7 +569,7 @@ def container_cell() -> list:
 
 
 def twin_cell() -> list:
-    from interop_agreement import build_twin, twin_comparison
+    from tools.agreement import build_twin, twin_comparison
     fmu, output = build_twin()
     if fmu is None:
         raise RuntimeError(f"pythonfmu build failed: {output[-2000:]}")

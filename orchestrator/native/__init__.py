@@ -17,7 +17,7 @@ sees Ctrl-C and logs the FMUs' Warning statuses in between, and leaves
 raises the same :class:`~orchestrator.errors.SimulationError` as they do.
 
 The kernel's arithmetic is the Python loop's, expression for expression, so both
-engines give the same results bit for bit (tests/test_engines.py).
+engines give the same results bit for bit (tests/orchestrator/test_engines.py).
 """
 from __future__ import annotations
 

@@ -1,0 +1,192 @@
+"""PowerSupply alone: pre-charge, L1-C filter dynamics, regeneration and the braking
+chopper, energy bookkeeping, bad input. Expected values come from the circuit
+equations (paper section 2.2, Eq 17) with Table 1 values, computed here."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+from fmpy.fmi1 import FMICallException
+
+from tests.support.fmu_exercise import Loaded, start_cs
+from tools.agreement.exercises import Exercise, input_signal
+
+# Table 1 and section 2.2
+C = 0.0188        # F
+L1 = 1e-3         # H
+R1 = 0.1          # Ohm
+R_PRE = 20.25     # Ohm, capacitor charging resistor
+U = 750.0         # V
+
+
+@pytest.fixture(scope="module")
+def path():
+    from orchestrator.fmus import fmu_path
+    return str(fmu_path("PowerSupply"))
+
+
+def sim(path, stop, step=1e-4, start=None, inputs=None, outputs=("v_dc", "i_line"), **kw):
+    ex = Exercise(stop_time=stop, step=step, start_values=start or {}, inputs=inputs or {})
+    from fmpy import read_model_description
+    md = read_model_description(path)
+    return simulate_fmu(path, fmi_type="CoSimulation", stop_time=stop, step_size=step,
+                        output_interval=step, start_values=ex.start_values,
+                        input=input_signal(ex, md), output=list(outputs), **kw)
+
+
+def test_precharge_peak_current_and_rc_curve(path):
+    """From an empty capacitor the line charges C through R1 + 20.25 Ohm: peak current
+    U/(R1+R_pre) = 36.9 A (the paper's 37 A) and v = U*(1 - exp(-t/tau)),
+    tau = (R1+R_pre)*C, until the contactor closes at 1 s."""
+    r = sim(path, 0.99, step=1e-4, start={"v_dc_start": 0.0}, outputs=("v_dc", "i_line", "contactor_closed"))
+    r_total = R1 + R_PRE
+    tau = r_total * C
+    assert r["i_line"].max() == pytest.approx(U / r_total, rel=0.01)
+    assert 36.0 < r["i_line"].max() < 38.0
+    t = r["time"]
+    mask = t > 5e-3  # after the L1/R settling of ~50 us
+    expected = U * (1.0 - np.exp(-t[mask] / tau))
+    assert np.max(np.abs(r["v_dc"][mask] - expected)) < 0.5  # V, of 750
+    assert not r["contactor_closed"].any()
+
+
+def test_contactor_closes_after_precharge_time(path):
+    r = sim(path, 1.2, step=1e-3, start={"v_dc_start": 0.0, "t_precharge": 1.0},
+            outputs=("contactor_closed", "r_line", "v_dc"))
+    t = r["time"]
+    assert not r["contactor_closed"][t < 0.999].any()
+    assert r["contactor_closed"][t > 1.0005].all()
+    assert r["r_line"][t < 0.999] == pytest.approx(R1 + R_PRE)
+    assert r["r_line"][-1] == pytest.approx(R1)
+    # voltage at closing from the RC curve
+    tau = (R1 + R_PRE) * C
+    assert np.interp(0.999, t, r["v_dc"]) == pytest.approx(U * (1 - np.exp(-0.999 / tau)), abs=0.5)
+
+
+def test_charged_start_skips_precharge(path):
+    r = sim(path, 0.1, step=1e-3, start={"v_dc_start": 750.0}, outputs=("contactor_closed", "v_dc", "i_line"))
+    assert r["contactor_closed"].all()
+    assert np.allclose(r["v_dc"], 750.0) and np.allclose(r["i_line"], 0.0, atol=1e-9)
+
+
+def _lc_step_response(t, i_load):
+    """Exact solution of L1 di/dt = U - R1 i - v, C dv/dt = i - I from the charged
+    state (i=0, v=U) for a load step I at t=0 (Eq 17 in the time domain)."""
+    a = np.array([[-R1 / L1, -1.0 / L1], [1.0 / C, 0.0]])
+    x_eq = np.array([i_load, U - R1 * i_load])
+    x0 = np.array([0.0, U]) - x_eq
+    w, v = np.linalg.eig(a)
+    coef = np.linalg.solve(v, x0)
+    x = (v @ (coef[:, None] * np.exp(np.outer(w, t)))).real
+    return x[0] + x_eq[0], x[1] + x_eq[1]
+
+
+def test_l1_c_ringing_after_load_step(path):
+    """A 200 A load step rings at the damped L1-C frequency
+    sqrt(1/(L1*C) - (R1/(2*L1))^2) = 35.8 Hz and settles at U - R1*I."""
+    i_load = 200.0
+    r = sim(path, 0.3, step=1e-4, start={"v_dc_start": U}, inputs={"i_load_1": i_load / 2, "i_load_2": i_load / 2})
+    i_exp, v_exp = _lc_step_response(r["time"], i_load)
+    assert np.max(np.abs(r["v_dc"] - v_exp)) < 0.05        # V
+    assert np.max(np.abs(r["i_line"] - i_exp)) < 0.2        # A
+    # the period between the first two minima of v_dc
+    v = r["v_dc"]
+    minima = [k for k in range(1, len(v) - 1) if v[k] < v[k - 1] and v[k] <= v[k + 1]]
+    period = r["time"][minima[1]] - r["time"][minima[0]]
+    wd = np.sqrt(1.0 / (L1 * C) - (R1 / (2 * L1)) ** 2)
+    assert period == pytest.approx(2 * np.pi / wd, rel=0.01)
+    assert v[-1] == pytest.approx(U - R1 * i_load, abs=0.05)
+
+
+def test_receptive_line_takes_regenerated_current(path):
+    """Braking current of 300 A returns into the line: v_dc = U + R1*300, energy
+    returned grows at U*300 W."""
+    r = sim(path, 0.5, step=1e-4, start={"v_dc_start": U}, inputs={"i_load_1": -150.0, "i_load_2": -150.0},
+            outputs=("v_dc", "i_line", "e_regen", "e_line", "e_brake_resistor"))
+    assert r["v_dc"][-1] == pytest.approx(U + R1 * 300, abs=0.05)
+    assert r["i_line"][-1] == pytest.approx(-300.0, abs=0.05)
+    # over the last 0.1 s, in steady state
+    k = r["time"] >= 0.4
+    de = r["e_regen"][k][-1] - r["e_regen"][k][0]
+    assert de == pytest.approx(U * 300 * 0.1, rel=1e-3)
+    assert r["e_line"][-1] == pytest.approx(-r["e_regen"][-1], rel=1e-6)
+    assert r["e_brake_resistor"][-1] == 0.0
+
+
+def test_non_receptive_line_routes_energy_to_brake_resistor(path):
+    """With the line diode blocking, v_dc rises until the chopper burns the 300 A:
+    duty = (v-880)/20, duty*v/R_br = 300, so v = (880 + sqrt(880^2 + 4*20*2*300))/2."""
+    r = sim(path, 3.0, step=1e-4, start={"v_dc_start": U, "receptive_line": False},
+            inputs={"i_load_1": -150.0, "i_load_2": -150.0},
+            outputs=("v_dc", "i_line", "e_brake_resistor", "e_regen", "duty_chopper"))
+    r_br, v_on, span, i_reg = 2.0, 880.0, 20.0, 300.0
+    v_ss = (v_on + np.sqrt(v_on**2 + 4 * span * r_br * i_reg)) / 2
+    assert r["v_dc"][-1] == pytest.approx(v_ss, abs=0.1)
+    assert r["v_dc"].max() <= 900.0
+    assert r["i_line"].min() > -1e-6
+    assert r["e_regen"][-1] < 1e-3
+    k = r["time"] >= 2.5
+    de = r["e_brake_resistor"][k][-1] - r["e_brake_resistor"][k][0]
+    assert de == pytest.approx(v_ss * i_reg * 0.5, rel=2e-3)
+
+
+def test_energy_balance_of_precharge(path):
+    """Energy from the line = energy stored in C and L1 + energy burnt in the
+    resistors, at every instant (including the ringing after the contactor closes)."""
+    r = sim(path, 2.0, step=1e-4, start={"v_dc_start": 0.0},
+            outputs=("e_line", "e_capacitor", "e_inductor", "e_loss_line", "v_dc"))
+    stored = r["e_capacitor"] + r["e_inductor"] + r["e_loss_line"]
+    assert np.max(np.abs(r["e_line"] - stored)) < 1e-4 * C * U**2
+    # charging a capacitor from a fixed voltage: half the energy is lost, W = C*U^2
+    assert r["e_line"][-1] == pytest.approx(C * U**2, rel=1e-3)
+
+
+# ---- bad input ---------------------------------------------------------------------
+
+@pytest.fixture
+def ps(path):
+    fmu = Loaded(path)
+    yield fmu
+    fmu.cleanup()
+
+
+@pytest.mark.parametrize("u", [499.0, 901.0, -750.0])
+def test_line_voltage_outside_500_to_900_is_rejected(ps, u, capsys):
+    s = start_cs(ps, Exercise(stop_time=1, step=1e-3))
+    with pytest.raises(FMICallException):
+        s.setReal([ps.vr("u_line")], [u])
+    out = capsys.readouterr().out
+    assert "'u_line'" in out and "outside its range 500 to 900" in out
+    assert s.getReal([ps.vr("u_line")]) == [750.0]
+    s.doStep(0.0, 1e-3)
+    s.freeInstance()
+
+
+@pytest.mark.parametrize("name,value", [("C", -0.0188), ("C", 0.0), ("L1", 0.0), ("R1", -0.1),
+                                        ("r_brake", 0.0)])
+def test_bad_parameters_are_rejected(ps, name, value, capsys):
+    s = ps.slave()
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    with pytest.raises(FMICallException):
+        s.setReal([ps.vr(name)], [value])
+    out = capsys.readouterr().out
+    assert f"'{name}'" in out
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    s.doStep(0.0, 1e-3)  # the defaults stayed, the instance still works
+    assert s.getReal([ps.vr("v_dc")])[0] == pytest.approx(750.0)
+    s.freeInstance()
+
+
+def test_inconsistent_chopper_thresholds_fail_initialization(ps, capsys):
+    s = ps.slave()
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.setReal([ps.vr("v_chopper_full")], [800.0])   # below v_chopper_on = 880 V
+    with pytest.raises(FMICallException):
+        s.exitInitializationMode()
+    out = capsys.readouterr().out
+    assert "v_chopper_full = 800 V must exceed v_chopper_on = 880 V" in out
+    s.freeInstance()

@@ -1,0 +1,86 @@
+"""The installed package exposes its FMUs, copies them out for other tools, and the
+FMUs also build with plain CMake from fmu_build/."""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy import read_model_description
+
+import orchestrator
+from orchestrator.fmus import MODEL_IDENTIFIERS, FMUNotFoundError
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_fmu_paths_point_at_the_four_fmus():
+    paths = orchestrator.fmu_paths()
+    assert set(paths) == set(MODEL_IDENTIFIERS) == {
+        "PowerSupply", "MotorGroup", "VehicleDynamics", "SlipController"}
+    for model, path in paths.items():
+        md = read_model_description(str(path))
+        assert md.fmiVersion == "2.0"
+        assert md.coSimulation.modelIdentifier == model
+        assert md.modelExchange.modelIdentifier == model
+
+
+def test_unknown_fmu_name_is_a_clear_error():
+    with pytest.raises(KeyError, match="unknown built-in FMU 'Motor'.*PowerSupply"):
+        orchestrator.fmu_path("Motor")
+
+
+def test_missing_fmu_folder_is_a_clear_error(monkeypatch, tmp_path):
+    monkeypatch.setenv("TRACTION_FMU_DIR", str(tmp_path))
+    with pytest.raises(FMUNotFoundError, match="pip install"):
+        orchestrator.fmu_path("MotorGroup")
+
+
+def test_cli_copies_fmus_into_a_folder(tmp_path):
+    dest = tmp_path / "for-my-tool"
+    r = subprocess.run([sys.executable, "-m", "orchestrator", "fmus", "--copy", str(dest)],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    copied = sorted(p.name for p in dest.iterdir())
+    assert copied == sorted(f"{m}.fmu" for m in MODEL_IDENTIFIERS)
+    for m in MODEL_IDENTIFIERS:
+        assert (dest / f"{m}.fmu").read_bytes() == orchestrator.fmu_path(m).read_bytes()
+    # and the listing form prints every path
+    r = subprocess.run([sys.executable, "-m", "orchestrator", "fmus"], capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 0 and all(m in r.stdout for m in MODEL_IDENTIFIERS)
+
+
+def test_cli_fmus_unknown_model_fails(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "orchestrator", "fmus", "NoSuchModel"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode != 0
+    assert "unknown built-in FMU 'NoSuchModel'" in r.stderr
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not on PATH")
+def test_plain_cmake_build_gives_the_same_interface(tmp_path):
+    """Developers build the FMUs without pip: cmake -S fmu_build -B build. The result
+    has the same GUID and variables as the installed FMU (same sources)."""
+    build = tmp_path / "build"
+    env = dict(os.environ)
+    cfg = subprocess.run(["cmake", "-S", str(REPO / "fmu_build"), "-B", str(build),
+                          f"-DPython3_EXECUTABLE={sys.executable}", "-DFMU_MODELS=PowerSupply"],
+                         capture_output=True, text=True, env=env, timeout=300)
+    assert cfg.returncode == 0, cfg.stdout + cfg.stderr
+    assert "FMI headers:" in cfg.stdout and "fmpy" in cfg.stdout
+    b = subprocess.run(["cmake", "--build", str(build), "-j2"], capture_output=True, text=True,
+                       timeout=600)
+    assert b.returncode == 0, b.stdout + b.stderr
+    built = build / "fmus" / "PowerSupply.fmu"
+    md_built = read_model_description(str(built))
+    md_inst = read_model_description(str(orchestrator.fmu_path("PowerSupply")))
+    assert md_built.guid == md_inst.guid
+    assert [v.name for v in md_built.modelVariables] == [v.name for v in md_inst.modelVariables]
+    with zipfile.ZipFile(built) as z:
+        assert "binaries/linux64/PowerSupply.so" in z.namelist()
+

@@ -1,0 +1,2 @@
+"""Measurement code shared by the tests, tools/readme_numbers.py and benchmarks/: how
+closely other tools reproduce our runs (see agreement/)."""
