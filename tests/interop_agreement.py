@@ -1,11 +1,11 @@
-"""How closely other tools reproduce our runs: the agreement figures of the README's
-"Which tool ran what", measured in one place. The interop tests assert bounds on
+"""How closely other tools reproduce our runs: the agreement figures of "Which tool ran
+what" (docs/interop.md), measured in one place. The interop tests assert bounds on
 them (tests/test_interop_ssp.py, test_interop_twin.py, test_fmu_conformance.py);
-tools/readme_numbers.py writes them into the README and tests/test_readme_numbers.py
-checks the README against them. (The fmucontainer figures are measured in
+tools/docs_numbers.py writes them into docs/interop.md and tests/test_docs_numbers.py
+checks the page against them. (The fmucontainer figures are measured in
 tests/test_interop_container.py, which builds the containers.) Each measurement is made once per process
 (functools.cache), so a test session that runs the interop tests first pays nothing
-more for the README check.
+more for the docs check.
 """
 from __future__ import annotations
 

@@ -181,7 +181,7 @@ def test_the_checker_sees_a_cycle_and_a_private_import(tmp_path, monkeypatch):
     assert private_imports(known) == ["orchestrator/b.py:2: imports _hidden from a"]
 
 
-@pytest.mark.parametrize("where", ["orchestrator", "tests", "tools", "README.md"])
+@pytest.mark.parametrize("where", ["orchestrator", "tests", "tools", "README.md", "docs"])
 def test_no_reference_to_a_design_file_outside_the_repository(where):
     """Decisions are cited as docs/design.md, decision N (or #interface-contract,
     #scenarios), never as the product brief that is not part of the repository."""

@@ -133,8 +133,8 @@ def test_cosimulation_and_model_exchange_agree(model_identifier, fmu_path):
     solvers' tolerance is a framework bug (events, state handling). Each output the
     comparison covers moves during the exercise (otherwise it would compare nothing);
     those that cannot move equal their equation's value in both. The runs and the
-    agreement are measured in tests/interop_agreement.py, which the README's figure
-    comes from too."""
+    agreement are measured in tests/interop_agreement.py, which the figure of
+    docs/interop.md comes from too."""
     from interop_agreement import cs_me_agreement, cs_me_runs  # noqa: PLC0415 (shared, cached)
     cs, me = cs_me_runs(model_identifier)
     t = cs["time"]

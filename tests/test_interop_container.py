@@ -164,7 +164,7 @@ def build_container(folder: Path, name: str, sequential: bool, description: dict
 @functools.cache
 def paper2_containers() -> dict:
     """The paper-2 containers (parallel and sequential schedule), built once per process
-    (tools/readme_numbers.py measures with them too)."""
+    (tools/docs_numbers.py measures with them too)."""
     folder = work_folder() / "container"
     folder.mkdir()
     for m in ("VehicleDynamics", "SlipController"):
@@ -329,7 +329,7 @@ def test_parallel_and_sequential_schedules_differ(container_runs):
 def sequential_container_against_the_orchestrator() -> dict[str, float]:
     """max |container - orchestrator| / max |orchestrator| per signal: the sequential
     container against the orchestrator's Gauss-Seidel run of paper2.json at 1 ms, at the
-    common 10 ms points (the README's figure, tools/readme_numbers.py)."""
+    common 10 ms points (the figure of docs/interop.md, tools/docs_numbers.py)."""
     res = orchestrator.run("paper2", algorithm="gauss-seidel", step_s=CONTAINER_STEP, plots=False)
     assert res.complete, res.error
     r = paper2_container_runs()["sequential"]
@@ -498,7 +498,7 @@ def p1_inputs(container: Path, stop: float) -> np.ndarray:
 def paper1_containers() -> dict:
     """The paper-1 containers (Jacobi and Gauss-Seidel), their fmpy runs and the
     orchestrator's runs of paper1.json over the window; made once per process
-    (tools/readme_numbers.py measures with them too)."""
+    (tools/docs_numbers.py measures with them too)."""
     folder = work_folder() / "container_paper1"
     folder.mkdir()
     for m in sorted({c["fmu"] for c in PAPER1["components"].values()}):
@@ -612,7 +612,7 @@ def test_paper1_container_inputs_follow_the_scenario(paper1):
 @functools.cache
 def paper1_container_against_the_orchestrator(mode: str, method: str) -> dict[str, float]:
     """max |container - orchestrator| / max |orchestrator| per real signal at the
-    orchestrator's recorded points (the README's figure, tools/readme_numbers.py)."""
+    orchestrator's recorded points (the figure of docs/interop.md, tools/docs_numbers.py)."""
     runs = paper1_containers()
     run, data = runs[mode + "_run"], runs[method]
     idx, _ = p1_on_orchestrator_grid(run, data, P1_STEP)

@@ -11,7 +11,7 @@ Jacobi schemes (all components step from the values of the previous communicatio
 point), so the reference is our Jacobi run.
 
 Where a tool lacks a feature, the test asserts the tool's own error or log text
-(listed in the README's tool table):
+(listed in the tool table of docs/interop.md):
 * libcosim does not apply an SSP parameter binding to a variable that is not an
   input or parameter; it logs "Non-input causality for variable ...". The FMUs
   therefore take their initial conditions as parameters (vehicle.v_start,
@@ -397,7 +397,7 @@ def test_shipped_scenario_in_libcosim_as_exported(name, out):
     libcosim applies from the SSD's bindings."""
     if name != "paper2":
         _need_motorgroup()
-    measured = libcosim_comparison(name)  # the README's figures (tools/readme_numbers.py)
+    measured = libcosim_comparison(name)  # the figures of docs/interop.md (tools/docs_numbers.py)
     ssp, res, reference = measured.ssp, measured.result, measured.reference
     # nothing in the package depends on a start value of an output or local
     assert _start_values_of(ssp) == []
@@ -447,7 +447,7 @@ def test_paper2_in_fmpy(paper2_ssp, paper2_jacobi, out):
     # its limitation: the SSD's ParameterBindings are not applied (v(0) = 10.5 m/s is lost)
     assert ignored["values"]["vehicle.v"][0] == 0.0 and ignored["values"]["vehicle.omega_w"][0] == 0.0
 
-    measured = fmpy_ssp_comparison()  # the README's figures (tools/readme_numbers.py)
+    measured = fmpy_ssp_comparison()  # the figures of docs/interop.md (tools/docs_numbers.py)
     assert measured.result is not None, measured.log[-3000:]
     # measured: whole run 7.2e-4 m/s, 0.62 rad/s, 0.020; from 1 s on 7.2e-4 m/s (the
     # speed lost in the zero-input first step stays), 5.9e-3 rad/s, 1.7e-5

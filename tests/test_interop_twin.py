@@ -173,7 +173,7 @@ def test_twin_alone_agrees_with_c_fmu(twin_fmu, case):
 @pytest.fixture(scope="module")
 def paper2_runs(twin_fmu):
     """Paper scenario 2 as shipped, and the same file with one line changed."""
-    measured = twin_comparison(twin_fmu)  # the README's figures (tools/readme_numbers.py)
+    measured = twin_comparison(twin_fmu)  # the figures of docs/interop.md (tools/docs_numbers.py)
     original = measured.original
     assert original.count(ORIGINAL_LINE) == 1, "the vehicle's fmu line of paper2.json changed"
     swapped = measured.scenario.read_text()

@@ -1,6 +1,6 @@
 """tools/mutation_check.py itself, on one cheap mutant (a Python one: no build): it is
 reported killed by the test that covers it; a mutant whose snippet is not in its file
-is an error; --list and --only. The full list is run by hand (README, Mutation check)."""
+is an error; --list and --only. The full list is run by hand (docs/testing.md, Mutation check)."""
 from __future__ import annotations
 
 import importlib.util

@@ -25,7 +25,7 @@ M_STC = 64072.0        # kg, Eq 4 with Table 1
 K0, K1, K2 = 1203.4, 21.9086, 5.184  # Eq 6, 7
 N_DRIVEN = 4 / 6 * M_STC * 9.81      # decision 1: 4 motored axles of 6
 V_DC = 750.0
-#: stated in the README: after SETTLE_S[cond] in each adhesion-limited window the slip
+#: stated in docs/scenarios.md: after SETTLE_S[cond] in each adhesion-limited window the slip
 #: is within SLIP_BAND of the per-unit lambda*. Wet: the Eq 19 torque has risen on dry
 #: to near the wet peak's and reaches it from below; low: the wheel first spins up past
 #: lambda* (the wet torque is 3.4 times the low peak's) and comes back.

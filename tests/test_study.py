@@ -397,9 +397,9 @@ def test_a_study_that_is_not_json_is_rc_2(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
-def test_the_readme_study_example_is_a_valid_study(tmp_path):
-    readme = (REPO / "README.md").read_text(encoding="utf-8")
-    block = readme.split("### The study format", 1)[1].split("```jsonc", 1)[1].split("```", 1)[0]
+def test_the_documented_study_example_is_a_valid_study(tmp_path):
+    page = (REPO / "docs" / "studies.md").read_text(encoding="utf-8")
+    block = page.split("## The study format", 1)[1].split("```jsonc", 1)[1].split("```", 1)[0]
     doc = json.loads("\n".join(line.split("//", 1)[0] for line in block.splitlines()))
     spec = load_study(doc)
     assert len(design_points(spec)) == 3 * 2 * 2 * doc["vary"]["random"]["samples"]

@@ -1,6 +1,8 @@
-"""The measured numbers of README.md, regenerated from runs of the current build.
+"""The measured numbers of README.md and the docs/ pages, regenerated from runs of the
+current build.
 
-Each measured part of the README sits between markers::
+Each measured part of a page sits between markers (each section on exactly one page,
+README.md or any docs/**/*.md; the tool finds it there)::
 
     <!-- numbers:NAME -->
     ...
@@ -9,21 +11,24 @@ Each measured part of the README sits between markers::
 and is written here from a template: fixed words, and numbers (and words that state a
 measured fact, such as "braking") filled from the measurements. Sections:
 
-* ``scenarios``: the table of shipped scenarios (README "Running scenarios"), from
-  ``orchestrator.run`` of paper1, realistic1, paper2, realistic2;
-* ``interop``: the table "Which tool ran what", its agreement figures measured by
-  ``tests/interop_agreement.py`` (the functions the interop tests assert bounds on);
+* ``first-results``: the README's first results, and ``scenarios``: the table of
+  shipped scenarios (docs/scenarios.md), both from ``orchestrator.run`` of paper1,
+  realistic1, paper2, realistic2;
+* ``interop``: the table "Which tool ran what" (docs/interop.md), its agreement figures
+  measured by ``tests/interop_agreement.py`` (the functions the interop tests assert
+  bounds on);
 * ``benchmark``, ``study-benchmark``, ``coupling-accuracy``: the outputs of
-  benchmarks/compare_masters.py, bench_study.py and coupling_accuracy.py. They take
+  benchmarks/compare_masters.py, bench_study.py (docs/benchmarks.md) and
+  coupling_accuracy.py (docs/master.md). They take
   minutes and their times depend on the machine, so they are regenerated only with
   ``--write --benchmarks`` and never checked.
 
-    python tools/readme_numbers.py                       # --check: print differences, exit 1 if any
-    python tools/readme_numbers.py --write               # rewrite the measured sections
-    python tools/readme_numbers.py --write --benchmarks  # and run the benchmarks (about 20 min)
+    python tools/docs_numbers.py                       # --check: print differences, exit 1 if any
+    python tools/docs_numbers.py --write               # rewrite the measured sections
+    python tools/docs_numbers.py --write --benchmarks  # and run the benchmarks (about 20 min)
 
 ``--check`` compares each number of a checked section with the measurement within the
-tolerance of its kind (TOLERANCES) and every word exactly; tests/test_readme_numbers.py
+tolerance of its kind (TOLERANCES) and every word exactly; tests/test_docs_numbers.py
 does the same.
 """
 from __future__ import annotations
@@ -46,17 +51,18 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
+DOCS = REPO / "docs"
 # the source tree's orchestrator (as pytest imports it; its FMUs are the installed build's)
 # and the tests' measurement functions (tests/interop_agreement.py, shared with the interop tests)
 sys.path[:0] = [str(REPO), str(REPO / "tests")]
 
 #: the sections checked against the current build (cheap and deterministic)
-CHECKED = ("scenarios", "interop")
+CHECKED = ("first-results", "scenarios", "interop")
 #: regenerated only with --benchmarks (machine-dependent times, minutes of running)
 BENCHMARKS = ("benchmark", "study-benchmark", "coupling-accuracy")
 
 
-# ---- numbers with a kind, and how far a README number may be from a measurement ------
+# ---- numbers with a kind, and how far a printed number may be from a measurement ------
 
 @dataclass(frozen=True)
 class Number:
@@ -79,7 +85,7 @@ def _relative(rel: float) -> Callable[[float, Number], float]:
     return lambda printed, n: rel * abs(n.value)
 
 
-#: how far the README's number may be from the measurement of the current build, beyond
+#: how far a page's number may be from the measurement of the current build, beyond
 #: its own rounding (last_digit_half). Physics figures of a deterministic build repeat
 #: to many digits, so 0.5 % only absorbs a different compiler, libm or CPU; times are
 #: found on the recording grid, so one recorded sample; agreement figures and balance
@@ -92,7 +98,7 @@ TOLERANCES: dict[str, str] = {
 
 
 def within(printed: str, n: Number) -> bool:
-    """Is the README's ``printed`` number the measurement ``n`` within its kind's tolerance?"""
+    """Is the page's ``printed`` number the measurement ``n`` within its kind's tolerance?"""
     got = float(printed)
     half = last_digit_half(printed)
     rule = TOLERANCES[n.kind]
@@ -120,7 +126,7 @@ def sig(x: float, digits: int = 3) -> str:
 
 
 def sci(x: float, digits: int = 2) -> str:
-    """x in the README's short scientific form (4.5e-4, 1e-14, 0), or fixed point
+    """x in the pages' short scientific form (4.5e-4, 1e-14, 0), or fixed point
     from 0.01 to 1000 (0.62, 0.02, 15)."""
     if x == 0:
         return "0"
@@ -186,49 +192,64 @@ def trimmed(pieces: list[Piece]) -> list[Piece]:
 NUMBER = r"[-+]?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?"
 
 
-def differences(name: str, pieces: list[Piece], readme_text: str) -> list[str]:
-    """What differs between the README's section and the measured one: words exactly,
-    numbers beyond their tolerance. Empty if the README holds."""
+def differences(name: str, pieces: list[Piece], printed_text: str) -> list[str]:
+    """What differs between a page's section and the measured one: words exactly,
+    numbers beyond their tolerance. Empty if the page holds."""
     pieces = trimmed(pieces)
     pattern = "".join(re.escape(p) if isinstance(p, str) else f"({NUMBER})" for p in pieces)
-    match = re.fullmatch(pattern, readme_text, flags=re.DOTALL)
+    match = re.fullmatch(pattern, printed_text, flags=re.DOTALL)
     if match is None:
-        diff = difflib.unified_diff(readme_text.splitlines(), render(pieces).splitlines(), "README.md",
+        diff = difflib.unified_diff(printed_text.splitlines(), render(pieces).splitlines(), "printed",
                                     "measured", lineterm="", n=0)
         return [f"{name}: the words differ from the template (or a number is missing):", *diff]
     numbers = [p for p in pieces if isinstance(p, Number)]
     out = []
     for printed, n in zip(match.groups(), numbers):
         if not within(printed, n):
-            out.append(f"{name}: README {printed}, measured {n.text} ({n.kind}: tolerance {TOLERANCES[n.kind]})")
+            out.append(f"{name}: printed {printed}, measured {n.text} ({n.kind}: tolerance {TOLERANCES[n.kind]})")
     return out
 
 
-# ---- README sections ----------------------------------------------------------------------
+# ---- sections of a page ----------------------------------------------------------------------
 
 def markers(name: str) -> tuple[str, str]:
     return f"<!-- numbers:{name} -->\n", f"<!-- /numbers:{name} -->"
 
 
-def _bounds(readme: str, name: str) -> tuple[int, int]:
+def _bounds(page: str, name: str) -> tuple[int, int]:
     begin, end = markers(name)
-    start = readme.find(begin)
-    stop = readme.find(end)
+    start = page.find(begin)
+    stop = page.find(end)
     if start < 0 or stop < start:
         raise KeyError(f"no section {begin.strip()} ... {end}")
     return start + len(begin), stop
 
 
-def read_section(readme: str, name: str) -> str:
+def read_section(page: str, name: str) -> str:
     """A section's text, without the blank lines that set it off from its markers."""
-    start, stop = _bounds(readme, name)
-    return readme[start:stop].strip("\n")
+    start, stop = _bounds(page, name)
+    return page[start:stop].strip("\n")
 
 
-def replace_section(readme: str, name: str, text: str) -> str:
+def replace_section(page: str, name: str, text: str) -> str:
     # blank lines around the text: a table or code block must not touch the markers
-    start, stop = _bounds(readme, name)
-    return readme[:start] + "\n" + text.strip("\n") + "\n\n" + readme[stop:]
+    start, stop = _bounds(page, name)
+    return page[:start] + "\n" + text.strip("\n") + "\n\n" + page[stop:]
+
+
+def pages() -> list[Path]:
+    """The pages that may hold measured sections: README.md and docs/**/*.md."""
+    return [README, *sorted(DOCS.rglob("*.md"))]
+
+
+def locate(name: str, texts: dict[Path, str]) -> Path:
+    """The one page among ``texts`` that holds section ``name``."""
+    begin = markers(name)[0]
+    holders = [path for path, text in texts.items() if begin in text]
+    if len(holders) != 1:
+        where = ", ".join(str(p.relative_to(REPO)) for p in holders) or "no page"
+        raise KeyError(f"section {begin.strip()} must be on exactly one page, found on {where}")
+    return holders[0]
 
 
 # ---- measurements: the shipped scenarios ------------------------------------------------------
@@ -358,8 +379,8 @@ def mechanical_brake_energy(name: str) -> list:
     return fill("; {e} MJ into the mechanical brake", e=mega_joule(s["energy_mechanical_brake_J"]))
 
 
-def drive_row(name: str) -> list:
-    """paper1, realistic1: distance, speed, stop, energies, peak currents, residual."""
+def distance_speed_stop(name: str) -> list:
+    """'1.63 km, top speed 8.51 m/s, stops at 264.9 s'."""
     s = scenario_run(name).summary
     sample = sample_interval(scenario_run(name).data)
     stop = s["time_to_standstill_s"]
@@ -368,11 +389,19 @@ def drive_row(name: str) -> list:
     return join(
         fill("{d} km, top speed {v} m/s, ", d=num(s["distance_m"] / 1e3, "distance", sig(s["distance_m"] / 1e3)),
              v=num(s["top_speed_m_s"], "speed", sig(s["top_speed_m_s"]))),
-        stops, "; ", line_energy(name), field_energy(name), mechanical_brake_energy(name), "; ", peak_armature(name), ", ", peak_line(name),
-        fill("; energy balance residual {r} of the net line energy",
-             r=num(abs(s["energy_balance_residual_relative"]), "residual",
-                   sci(abs(s["energy_balance_residual_relative"])))),
-    )
+        stops)
+
+
+def balance_residual(name: str) -> list:
+    residual = abs(scenario_run(name).summary["energy_balance_residual_relative"])
+    return fill("energy balance residual {r} of the net line energy", r=num(residual, "residual", sci(residual)))
+
+
+def drive_row(name: str) -> list:
+    """paper1, realistic1: distance, speed, stop, energies, peak currents, residual."""
+    return join(distance_speed_stop(name), "; ", line_energy(name), field_energy(name),
+                mechanical_brake_energy(name), "; ", peak_armature(name), ", ", peak_line(name), "; ",
+                balance_residual(name))
 
 
 def deviation_number(fraction: float) -> Number:
@@ -431,7 +460,8 @@ def slip_rows(name: str) -> list:
     return join(head, join(*[slip_window(name, *w) for w in windows], sep="; "))
 
 
-def paper2_numbers() -> list:
+def paper2_runaway() -> list:
+    """Where paper2's unsaturated torque takes the vehicle: final speed, motor speed, power."""
     data = scenario_run("paper2").data
     t = data.index.to_numpy()
     v_end = float(data["vehicle.v"].to_numpy()[-1])
@@ -439,14 +469,24 @@ def paper2_numbers() -> list:
     power = data["vehicle.p_motor"].to_numpy()
     ip = int(np.argmax(power))
     sample = sample_interval(data)
-    return join(slip_rows("paper2"), fill(
-        "; meanwhile {v} m/s at {te} s, motors up to {w} rad/s ({rpm} rpm), power up to {p} MW (at {tp} s): "
+    return fill(
+        "{v} m/s at {te} s, motors up to {w} rad/s ({rpm} rpm), power up to {p} MW (at {tp} s): "
         "{x} times the installed 4 x 75 kW",
         v=num(v_end, "speed", sig(v_end)), te=num(t[-1], "time", f"{t[-1]:g}", sample),
         w=num(omega, "speed", fixed(omega, 0)), rpm=num(omega * 60 / (2 * math.pi), "speed",
                                                         fixed(omega * 60 / (2 * math.pi), 0)),
         p=num(power[ip] / 1e6, "power", sig(power[ip] / 1e6)), tp=num(t[ip], "time", sig(t[ip], 3), sample),
-        x=num(power[ip] / INSTALLED_POWER_W, "ratio", fixed(power[ip] / INSTALLED_POWER_W, 0))))
+        x=num(power[ip] / INSTALLED_POWER_W, "ratio", fixed(power[ip] / INSTALLED_POWER_W, 0)))
+
+
+def paper2_numbers() -> list:
+    return join(slip_rows("paper2"), "; meanwhile ", paper2_runaway())
+
+
+def adhesion_limited_windows(name: str) -> list:
+    """realistic2's slip in the wet and low windows (where the adhesion, not the drive, limits)."""
+    windows = [w for w in rail_windows(name) if RAIL_NAMES.get(w[0]) in ("wet", "low")]
+    return join(*[slip_window(name, *w) for w in windows], sep="; ")
 
 
 def realistic2_numbers() -> list:
@@ -485,10 +525,25 @@ def scenario_rows() -> list[list]:
 
 
 def scenarios_section() -> list[Piece]:
-    header = ("| name | what | key numbers (this build; `tools/readme_numbers.py`) |\n"
+    header = ("| name | what | key numbers (this build; `tools/docs_numbers.py`) |\n"
               "|---|---|---|\n")
     rows = scenario_rows()
     return join(header, *[join("| ", row, " |\n") for row in rows])
+
+
+def first_results_section() -> list[Piece]:
+    """The README's first results: one line per shipped scenario, its headline figures."""
+    lines = [
+        join("- `paper1`, the paper's scenario 1 on the literal Table 1 drive: ", distance_speed_stop("paper1"),
+             "; ", line_energy("paper1"), "; ", balance_residual("paper1")),
+        join("- `realistic1`, the same timeline on a realistic drive with regenerative braking: ",
+             distance_speed_stop("realistic1"), "; ", line_energy("realistic1")),
+        join("- `paper2`, the paper's super-twisting slip control, literal and unsaturated: it runs away by design, ",
+             paper2_runaway()),
+        join(fill("- `realistic2`, the same slip control on the real drive, slip against lambda* "
+                  "(band {b} % of lambda*): ", b=fixed(100 * SLIP_BAND, 0)), adhesion_limited_windows("realistic2")),
+    ]
+    return join(*[join(line, ".\n") for line in lines])
 
 
 def interop_section() -> list[Piece]:
@@ -609,12 +664,13 @@ def interop_table() -> list:
         ["this orchestrator", "FMI 2.0 CS and ME (master RK4), FMI 3.0 CS, mixed 2.0/3.0, .ssp", "",
          "FMI 3.0 Model Exchange is refused with a message"],
     ]
-    header = ("| tool | what ran | result (`tools/readme_numbers.py`) | limits (the tool's own words) |\n"
+    header = ("| tool | what ran | result (`tools/docs_numbers.py`) | limits (the tool's own words) |\n"
               "|---|---|---|---|\n")
     return join(header, *[join("| ", join(*cells, sep=" | "), " |\n") for cells in rows])
 
 
-SECTIONS: dict[str, Callable[[], list[Piece]]] = {"scenarios": scenarios_section, "interop": interop_section}
+SECTIONS: dict[str, Callable[[], list[Piece]]] = {
+    "first-results": first_results_section, "scenarios": scenarios_section, "interop": interop_section}
 
 
 # ---- benchmarks: regenerated with --benchmarks only ----------------------------------------------
@@ -655,22 +711,33 @@ def coupling_accuracy_section(output: str) -> str:
             f"{references})</summary>\n\n{table}\n\n</details>\n")
 
 
-def write_benchmarks(readme: str) -> str:
+def write_benchmarks(texts: dict[Path, str]) -> None:
+    """Run the benchmark scripts and rewrite their sections in ``texts`` (page -> text)."""
+    def put(name: str, text: str) -> None:
+        page = locate(name, texts)
+        texts[page] = replace_section(texts[page], name, text)
+
     run_script(COMPARE_MASTERS)
-    markdown = (REPO / "results" / "compare_masters" / "compare_masters.md").read_text()
-    readme = replace_section(readme, "benchmark", benchmark_section(markdown))
-    readme = replace_section(readme, "study-benchmark", study_benchmark_section(run_script(BENCH_STUDY)))
-    return replace_section(readme, "coupling-accuracy", coupling_accuracy_section(run_script(COUPLING_ACCURACY)))
+    put("benchmark", benchmark_section((REPO / "results" / "compare_masters" / "compare_masters.md").read_text()))
+    put("study-benchmark", study_benchmark_section(run_script(BENCH_STUDY)))
+    put("coupling-accuracy", coupling_accuracy_section(run_script(COUPLING_ACCURACY)))
 
 
 # ---- command line ---------------------------------------------------------------------------------
 
-def check(readme: str) -> list[str]:
+def read_pages() -> dict[Path, str]:
+    return {page: page.read_text(encoding="utf-8") for page in pages()}
+
+
+def section_text(name: str, texts: dict[Path, str]) -> str:
+    """Section ``name``'s printed text, from the one page that holds it."""
+    return read_section(texts[locate(name, texts)], name)
+
+
+def check(texts: dict[Path, str]) -> list[str]:
     problems = []
     for name in CHECKED:
-        problems += differences(name, SECTIONS[name](), read_section(readme, name))
-    for name in BENCHMARKS:
-        read_section(readme, name)  # present, even though not checked
+        problems += differences(name, SECTIONS[name](), section_text(name, texts))
     return problems
 
 
@@ -678,32 +745,37 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--check", action="store_true", help="print differences, exit 1 if any (the default)")
-    mode.add_argument("--write", action="store_true", help="rewrite the measured sections of README.md")
+    mode.add_argument("--write", action="store_true",
+                      help="rewrite the measured sections of README.md and docs/")
     p.add_argument("--benchmarks", action="store_true",
                    help="with --write: also run the benchmark scripts (minutes) and rewrite their sections")
     args = p.parse_args(argv)
     if args.benchmarks and not args.write:
         p.error("--benchmarks goes with --write (benchmark numbers are never checked)")
-    readme = README.read_text()
-    try:  # every section's markers, before minutes of measuring
+    texts = read_pages()
+    try:  # every section's markers, on one page each, before minutes of measuring
         for name in (*CHECKED, *BENCHMARKS):
-            read_section(readme, name)
+            section_text(name, texts)
     except KeyError as e:
-        print(f"error: {README}: {e.args[0]}", file=sys.stderr)
+        print(f"error: {e.args[0]}", file=sys.stderr)
         return 2
     if not args.write:
-        problems = check(readme)
+        problems = check(texts)
         for line in problems:
             print(line)
-        print("README numbers: " + ("differ from the current build" if problems else "as measured"))
+        print("measured sections: " + ("differ from the current build" if problems else "as measured"))
         return 1 if problems else 0
+    before = dict(texts)
     for name, section in SECTIONS.items():
-        readme = replace_section(readme, name, render(section()))
+        page = locate(name, texts)
+        texts[page] = replace_section(texts[page], name, render(section()))
     if args.benchmarks:
-        readme = write_benchmarks(readme)
-    README.write_text(readme)
-    print(f"{README}: sections {', '.join(SECTIONS)}" + (f", {', '.join(BENCHMARKS)}" if args.benchmarks else "")
-          + " rewritten")
+        write_benchmarks(texts)
+    for page, text in texts.items():
+        if text != before[page]:
+            page.write_text(text, encoding="utf-8")
+    print(f"sections {', '.join(SECTIONS)}" + (f", {', '.join(BENCHMARKS)}" if args.benchmarks else "")
+          + " rewritten in " + ", ".join(str(p.relative_to(REPO)) for p in texts if texts[p] != before[p]))
     return 0
 
 
