@@ -771,11 +771,12 @@ def main(argv: list[str] | None = None) -> int:
         texts[page] = replace_section(texts[page], name, render(section()))
     if args.benchmarks:
         write_benchmarks(texts)
-    for page, text in texts.items():
-        if text != before[page]:
-            page.write_text(text, encoding="utf-8")
+    changed = [page for page, text in texts.items() if text != before[page]]
+    for page in changed:
+        page.write_text(texts[page], encoding="utf-8")
     print(f"sections {', '.join(SECTIONS)}" + (f", {', '.join(BENCHMARKS)}" if args.benchmarks else "")
-          + " rewritten in " + ", ".join(str(p.relative_to(REPO)) for p in texts if texts[p] != before[p]))
+          + " measured; " + (", ".join(str(p.relative_to(REPO)) for p in changed) + " rewritten" if changed
+                             else "no page changed"))
     return 0
 
 
