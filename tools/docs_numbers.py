@@ -247,7 +247,7 @@ def locate(name: str, texts: dict[Path, str]) -> Path:
     begin = markers(name)[0]
     holders = [path for path, text in texts.items() if begin in text]
     if len(holders) != 1:
-        where = ", ".join(str(p.relative_to(REPO)) for p in holders) or "no page"
+        where = ", ".join(os.path.relpath(p, REPO) for p in holders) or "no page"
         raise KeyError(f"section {begin.strip()} must be on exactly one page, found on {where}")
     return holders[0]
 
@@ -775,7 +775,7 @@ def main(argv: list[str] | None = None) -> int:
     for page in changed:
         page.write_text(texts[page], encoding="utf-8")
     print(f"sections {', '.join(SECTIONS)}" + (f", {', '.join(BENCHMARKS)}" if args.benchmarks else "")
-          + " measured; " + (", ".join(str(p.relative_to(REPO)) for p in changed) + " rewritten" if changed
+          + " measured; " + (", ".join(os.path.relpath(p, REPO) for p in changed) + " rewritten" if changed
                              else "no page changed"))
     return 0
 
