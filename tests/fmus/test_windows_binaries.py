@@ -3,9 +3,9 @@ DLL next to the Linux binary when mingw-w64 was there at build time; the DLL exp
 the FMI functions and needs only Windows system DLLs; and under wine it computes what
 the Linux binary computes.
 
-The Windows run is a small C harness (tests/windows_harness.c) cross-compiled with
+The Windows run is a small C harness (tests/fmus/windows_harness.c) cross-compiled with
 mingw-w64 at test time, with the FMI headers from fmpy's c-code folder, that
-LoadLibrary's the DLL, initializes it at the operating point of tests/fmu_exercise.py
+LoadLibrary's the DLL, initializes it at the operating point of tools/agreement/exercises.py
 and takes one 1 s Co-Simulation step; the Linux run is the same call sequence through
 fmpy. Tests skip, saying why, where mingw-w64 or wine is not installed (.ci/run
 installs both)."""

@@ -1,4 +1,4 @@
-"""The master against a hand-written reference (tests/reference_loop.py: the FMUs driven
+"""The master against a hand-written reference (tests/support/reference_loop.py: the FMUs driven
 directly through fmpy's FMU2Slave in one plain loop): paper2's vehicle and controller
 over 405 base steps of 1 ms, Gauss-Seidel in each order, Jacobi, and the controller at
 step multiple 10. Both engines (native kernel and Python loop) must give the reference's

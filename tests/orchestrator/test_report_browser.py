@@ -1,5 +1,5 @@
 """The report of a shipped scenario opened in a real browser (headless Chromium over
-its DevTools protocol, tests/browser.py): it loads without console errors or network
+its DevTools protocol, tests/support/browser.py): it loads without console errors or network
 requests, its summary table shows the run's distance and energy as summary.json has
 them, and every figure is decoded at its size and is not blank."""
 from __future__ import annotations

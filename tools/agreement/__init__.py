@@ -1,10 +1,11 @@
-"""How closely other tools reproduce our runs, measured in one place: the interop tests
-assert bounds on these figures (tests/interop/, tests/fmus/test_fmu_conformance.py),
-tools/readme_numbers.py writes them into the docs and tests/tooling/test_readme_numbers.py
-checks the docs against them. The fmucontainer figures are measured in
-tools/agreement/containers.py. Each measurement is made once per process
+"""How closely other tools reproduce our runs: the agreement figures of "Which tool ran
+what" (docs/interop.md), measured in one place. The interop tests assert bounds on
+them (tests/interop/, tests/fmus/test_fmu_conformance.py); tools/docs_numbers.py writes
+them into docs/interop.md and tests/tooling/test_docs_numbers.py checks the page against
+them. The fmucontainer figures are measured in tools/agreement/containers.py. Each
+measurement is made once per process
 (functools.cache), so a test session that runs the interop tests first pays nothing
-more for the README check.
+more for the docs check.
 """
 from __future__ import annotations
 
