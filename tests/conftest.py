@@ -29,3 +29,22 @@ def _fmpy_logger_target_alive():
     yield
     from orchestrator.adapters.logger import restore_default_fmu_logger
     restore_default_fmu_logger()
+
+
+#: Fixtures that run a whole shipped scenario, build another tool's FMU or start a
+#: browser or a cluster: every test that uses one is slow (the others are marked one by one).
+SLOW_FIXTURES = frozenset({
+    "paper1", "realistic1", "paper2", "realistic2",            # tests/scenarios/
+    "paper1_ssp", "paper1_jacobi",                              # tests/interop/test_ssp.py
+    "twin_fmu", "paper2_runs",                                  # tests/interop/test_twin.py
+    "containers", "container_runs",                             # tests/interop/test_fmucontainer.py
+    "windows_tools",                                            # tests/fmus/test_windows_binaries.py
+    "browser", "external_scheduler",
+})
+
+
+def pytest_collection_modifyitems(items):
+    slow = pytest.mark.slow
+    for item in items:
+        if SLOW_FIXTURES.intersection(getattr(item, "fixturenames", ())):
+            item.add_marker(slow)

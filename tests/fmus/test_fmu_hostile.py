@@ -439,6 +439,7 @@ FMI3_DOUBLE_FREE = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_fmi3_double_free_does_not_corrupt_the_process(model_identifier):
     """In a child process: without the live-instance list, glibc aborts on the second
     free (or the heap is corrupted and a later allocation crashes)."""

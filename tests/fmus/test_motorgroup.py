@@ -218,6 +218,7 @@ def test_literal_rq_caps_the_current_at_the_torque_optimum(path):
 
 # ---- electric braking and field reversal -------------------------------------------
 
+@pytest.mark.slow
 def test_field_reversal_sequence_and_regenerative_braking(path):
     """Motoring at 150 rad/s, then a braking request: the current is brought to zero
     first, then the excitation is reversed (source at -uf, so the field needs
@@ -298,6 +299,7 @@ def test_reversal_agrees_between_co_simulation_and_model_exchange(path):
 
 # ---- switched PWM -------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_pwm_average_current_matches_the_averaged_model(path):
     """Locked rotor, 1500 N.m, GTO at 138 Hz: the period-averaged current equals the
     averaged model's; the ripple is the RL response to the square wave,

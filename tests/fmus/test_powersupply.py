@@ -113,6 +113,7 @@ def test_receptive_line_takes_regenerated_current(path):
     assert r["e_brake_resistor"][-1] == 0.0
 
 
+@pytest.mark.slow
 def test_non_receptive_line_routes_energy_to_brake_resistor(path):
     """With the line diode blocking, v_dc rises until the chopper burns the 300 A:
     duty = (v-880)/20, duty*v/R_br = 300, so v = (880 + sqrt(880^2 + 4*20*2*300))/2."""

@@ -253,6 +253,7 @@ def wheelset_cosim(fmu, cond, t_end, dt=1e-3, v0=10.5, w0=50.0):
     return np.array(hist)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cond, t_settle, tol", [(1, 6.0, 1e-3), (2, 3.0, 1e-3), (0, 10.0, 5e-3)])
 def test_super_twisting_converges_to_lambda_opt(fmu, cond, t_settle, tol):
     """Scenario 2 start (V = 10.5 m/s, omega_w = 50 rad/s: slip 0.62, below lambda*):
@@ -641,6 +642,7 @@ def wheelset_profile_cosim(fmu, mode, cond, profile, t_end, v0, dt=1e-3):
     return np.array(rows)
 
 
+@pytest.mark.slow
 def test_slip_protection_on_low_adhesion(fmu):
     """Low-adhesion rail (mu* = 0.0279): the profile asks 0.5 m/s2 from 5 m/s, more than
     the adhesion allows, (mu*F_normal - F_R)/m_stc = 0.16 m/s2. The wheel-speed-based

@@ -87,6 +87,7 @@ def differences(coarse, fine, comps, model) -> tuple[dict[str, float], dict[str,
     return real, discrete
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario, model", list(TOLERANCES), ids=[f"{s}-{m}" for s, m in TOLERANCES])
 def test_default_solver_step_agrees_with_a_ten_times_smaller_one(scenario, model, default_runs):
     if "MotorGroup" in COMPONENTS[scenario]:
@@ -112,6 +113,7 @@ def test_default_solver_step_agrees_with_a_ten_times_smaller_one(scenario, model
 PRECHARGE_TOLERANCES = {"e_regen": 1e-3}
 
 
+@pytest.mark.slow
 def test_powersupply_precharge_default_step_agrees_with_a_ten_times_smaller_one():
     """Pre-charge from an empty capacitor (v_dc_start = 0), the contactor closing at
     1 s, then a load step of 2 x 400 A at 1.5 s."""

@@ -83,6 +83,7 @@ def test_fmi3_model_exchange_agrees_with_cosimulation(model_identifier):
         assert np.max(np.abs(a - b)) <= 2e-3 * max(np.max(np.abs(a)), 1e-6), name
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fmi_version", [2, 3])
 def test_fmu_rebuilt_from_its_sources_gives_the_same_results(model_identifier, fmi_version, tmp_path):
     """Strip the binary, rebuild it from sources/ with fmpy.build (CMake, the

@@ -261,6 +261,7 @@ def test_too_many_breakpoints_is_a_clear_error(out):
     assert not target.exists()
 
 
+@pytest.mark.slow
 def test_cli_export_run_validate(out, paper2_ssp):
     ssp = out / "cli.ssp"
     r = subprocess.run([sys.executable, "-m", "orchestrator", "export-ssp", "paper2", str(ssp), "--stop", "0.5"],
@@ -389,6 +390,7 @@ def test_every_shipped_scenario_has_a_libcosim_check():
     assert set(LIBCOSIM_TOLERANCES) == set(builtin_scenarios())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(LIBCOSIM_TOLERANCES))
 def test_shipped_scenario_in_libcosim_as_exported(name, out):
     """The exported package of each shipped scenario, run in libcosim as it is (about
@@ -437,6 +439,7 @@ def test_shipped_scenario_in_libcosim_as_exported(name, out):
 
 # ---- (b) fmpy's SSP support --------------------------------------------------------------
 
+@pytest.mark.slow
 def test_paper2_in_fmpy(paper2_ssp, paper2_jacobi, out):
     """fmpy.ssp.simulation.simulate_ssp runs paper2 once it is given the SSD's
     bindings as its parameter_set; it has no initialization exchange (every connector
@@ -463,6 +466,7 @@ def test_paper2_in_fmpy(paper2_ssp, paper2_jacobi, out):
     assert "fmi2SetReal: variable 'gradient' = " in logtext and "outside its range -1000 to 1000" in logtext, logtext[-2000:]
 
 
+@pytest.mark.slow
 def test_paper1_in_fmpy_fails_without_initialization(paper1_ssp):
     """fmpy's simulate_ssp sets every input to its connector's 0.0 in the first step
     (no initialization exchange): PowerSupply refuses u_line = 0 V."""

@@ -33,6 +33,7 @@ def uninterrupted(tmp_path_factory):
     return result, snapshot
 
 
+@pytest.mark.slow
 def test_a_restored_run_continues_bit_for_bit(uninterrupted):
     whole, snapshot = uninterrupted
     restored = api.run("paper1", stop_time_s=STOP_S, plots=False, from_snapshot=snapshot)
@@ -45,6 +46,7 @@ def test_a_restored_run_continues_bit_for_bit(uninterrupted):
         np.testing.assert_array_equal(restored.data[column].values, whole.data[column].values, err_msg=column)
 
 
+@pytest.mark.slow
 def test_a_native_snapshot_continues_bit_for_bit_on_either_engine(uninterrupted):
     """The snapshot run and the restored run above stepped on the native engine (the
     default); the same snapshot continued by the Python engine gives the same table, bit
@@ -269,6 +271,7 @@ def test_step_control_agrees_with_the_fixed_1e4_run_at_a_fraction_of_its_steps(f
     assert stats["fmu_steps_per_component"] <= 10_000
 
 
+@pytest.mark.slow
 def test_error_control_shrinks_the_step_at_the_field_reversal_and_grows_it_in_cruise():
     """paper1 to 232 s: cruise at 8.3 m/s from 50 to 65 s, and its one field reversal,
     for the final braking from 225 s (motor_1.reversal_phase leaves 0; the reversal

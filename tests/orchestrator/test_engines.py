@@ -59,6 +59,7 @@ def assert_identical(python: RunData, compiled: RunData) -> None:
 
 # -- the shipped scenarios, both algorithms, in full ----------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 @pytest.mark.parametrize("scenario", ["paper1", "paper2", "realistic1"])
 def test_shipped_scenario_identical_on_both_engines(scenario, algorithm):

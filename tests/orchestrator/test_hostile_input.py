@@ -464,6 +464,7 @@ def wait_for_progress(process: subprocess.Popen, timeout_s: float = 120) -> str:
     raise AssertionError("no progress line:\n" + seen)
 
 
+@pytest.mark.slow
 def test_results_go_to_a_fallback_folder_when_writing_fails_after_the_run(tmp_path):
     """The folder passed the check; while the run steps it is replaced by a file, so
     writing fails for real: the results are kept in a new folder, and said where."""
@@ -484,6 +485,7 @@ def test_results_go_to_a_fallback_folder_when_writing_fails_after_the_run(tmp_pa
     assert summary["complete"] is True and summary["end_time_s"] == pytest.approx(60.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signal_number, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_an_interrupted_run_keeps_its_data_and_removes_its_temporary_folders(signal_number, status, tmp_path):
     out = tmp_path / "out"
@@ -509,6 +511,7 @@ def test_an_interrupted_run_keeps_its_data_and_removes_its_temporary_folders(sig
     assert list(tmp.iterdir()) == []  # the FMUs' unpack folders are gone
 
 
+@pytest.mark.slow
 def test_a_reused_output_folder_holds_one_run(tmp_path, caplog):
     """paper2 then paper1 into one folder: paper2's figures go; a scenario the FMU
     refuses before the run (Eq 19's 1 - 2 alpha + beta = 0 violated) leaves the folder

@@ -40,6 +40,7 @@ def test_missing_fmu_folder_is_a_clear_error(monkeypatch, tmp_path):
         orchestrator.fmu_path("MotorGroup")
 
 
+@pytest.mark.slow
 def test_cli_copies_fmus_into_a_folder(tmp_path):
     dest = tmp_path / "for-my-tool"
     r = subprocess.run([sys.executable, "-m", "orchestrator", "fmus", "--copy", str(dest)],
@@ -55,6 +56,7 @@ def test_cli_copies_fmus_into_a_folder(tmp_path):
     assert r.returncode == 0 and all(m in r.stdout for m in MODEL_IDENTIFIERS)
 
 
+@pytest.mark.slow
 def test_cli_fmus_unknown_model_fails(tmp_path):
     r = subprocess.run([sys.executable, "-m", "orchestrator", "fmus", "NoSuchModel"],
                        capture_output=True, text=True, timeout=60)
@@ -62,6 +64,7 @@ def test_cli_fmus_unknown_model_fails(tmp_path):
     assert "unknown built-in FMU 'NoSuchModel'" in r.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not on PATH")
 def test_plain_cmake_build_gives_the_same_interface(tmp_path):
     """Developers build the FMUs without pip: cmake -S fmu_build -B build. The result

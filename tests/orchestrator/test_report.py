@@ -174,6 +174,7 @@ def incomplete_run(tmp_path):
     return orchestrator.run(path, out_dir=tmp_path / "out")
 
 
+@pytest.mark.slow
 def test_an_incomplete_run_shows_its_error_at_the_top(tmp_path):
     result = incomplete_run(tmp_path)
     assert not result.complete
@@ -215,6 +216,7 @@ def test_report_of_a_folder_that_is_not_a_run_is_a_clear_error(tmp_path, capsys)
     assert "summary.json: not readable JSON" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_figures_an_earlier_run_left_in_the_folder_are_not_shown(tmp_path):
     orchestrator.run("paper2", out_dir=tmp_path, stop_time_s=0.5)
     assert (tmp_path / FIGURE_FILES[18]).is_file()

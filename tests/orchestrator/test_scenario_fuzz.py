@@ -103,6 +103,7 @@ def json_text(doc) -> str:
     return json.dumps(doc, allow_nan=True)  # NaN and Infinity as Python's parser reads them
 
 
+@pytest.mark.slow
 def test_mutated_scenarios_run_completely_or_are_refused_with_a_json_path(tmp_path, capsys):
     rng = random.Random(SEED)
     bases = {name: short(json.loads(path.read_text())) for name, path in builtin_scenarios().items()}

@@ -197,6 +197,7 @@ def external_scheduler(tmp_path):
             log.close()
 
 
+@pytest.mark.slow
 def test_same_kpis_bit_for_bit_sequential_local_cluster_and_external_scheduler(tmp_path, external_scheduler):
     sequential = study(SMALL, out_dir=tmp_path / "seq", workers=0, progress=False, plots=False)
     local = study(SMALL, out_dir=tmp_path / "local", workers=2, progress=False, plots=False)
@@ -216,6 +217,7 @@ def test_same_kpis_bit_for_bit_sequential_local_cluster_and_external_scheduler(t
 # nothing lost, nothing repeated
 
 
+@pytest.mark.slow
 def test_a_worker_killed_mid_study_loses_no_run(tmp_path):
     import dask
     from distributed import Client, LocalCluster
@@ -271,6 +273,7 @@ def _crash_on_run_plugin(run_index: int):
     return CrashOnRun(run_index)
 
 
+@pytest.mark.slow
 def test_a_run_that_kills_every_worker_it_meets_is_retried_then_recorded_as_failed(tmp_path):
     import dask
     from distributed import Client, LocalCluster
@@ -288,6 +291,7 @@ def test_a_run_that_kills_every_worker_it_meets_is_retried_then_recorded_as_fail
     assert not (tmp_path / "out" / "runs" / table.loc[1, "run_id"][:16] / "row.json").exists()
 
 
+@pytest.mark.slow
 def test_an_interrupted_study_resumes_running_only_the_missing_runs(tmp_path, capsys):
     spec_path = tmp_path / "resume.json"
     spec_path.write_text(json.dumps({**SMALL, "vary": {"grid": {"controller.gamma1": [200 + 25 * i for i in range(12)]}}}))
@@ -314,6 +318,7 @@ def test_an_interrupted_study_resumes_running_only_the_missing_runs(tmp_path, ca
                                   check_exact=True)
 
 
+@pytest.mark.slow
 def test_a_failing_combination_is_a_row_with_its_error_and_the_others_complete(tmp_path, capsys):
     spec_path = tmp_path / "failing.json"
     spec_path.write_text(json.dumps({**SMALL, "vary": {"grid": {"controller.gamma1": [400, -5, 300],

@@ -226,6 +226,7 @@ def test_algebraic_loops_are_found_per_variable():
     assert set(loops[0]) == {"ctrl.torque_max", "ctrl.torque_ref", "motor.torque_ref", "motor.torque_max"}
 
 
+@pytest.mark.slow
 def test_fmu_logging_after_a_run_does_not_crash_the_process():
     """fmpy's C logger proxy keeps one process-wide pointer to the Python callback:
     an FMU logging through fmpy after a run (here: a rejected parameter relation)

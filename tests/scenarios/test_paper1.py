@@ -14,6 +14,8 @@ import pytest
 import orchestrator
 from orchestrator.scenario import builtin_scenarios
 
+pytestmark = pytest.mark.slow  # every test here reads a whole 270 s run of paper1 or realistic1
+
 G = 9.81
 #: Eq 4 with Table 1
 M_STC = 20000 + 32000 + 2 * 3 * (2 * 214 + 157 + 57) + 3 * 2500 + (120 + 60) * 4

@@ -10,6 +10,8 @@ import pytest
 
 from tests.scenarios.test_paper1 import ENERGY_RESIDUAL_TOLERANCE
 
+pytestmark = pytest.mark.slow  # every test here reads the whole 270 s run of realistic1
+
 
 def test_realistic_run_regenerates(realistic1):
     """docs/design.md#scenarios: Rq = 0.1128 Ohm, per-unit adhesion, up to 72 km/h and back,

@@ -27,6 +27,7 @@ from tools import docs_numbers as dn
 PAGES = dn.read_pages()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("section", dn.CHECKED)
 def test_measured_section_is_the_current_build(section):
     problems = dn.differences(section, dn.SECTIONS[section](), dn.section_text(section, PAGES))

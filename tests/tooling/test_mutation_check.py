@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[2]
 SCRIPT = REPO / "tools" / "mutation_check.py"
 CHEAP = "signal-step-table-linear"
@@ -31,6 +33,7 @@ def table_row(output: str, mutant_id: str) -> list[str]:
     return rows[0]
 
 
+@pytest.mark.slow
 def test_the_cheap_mutant_is_killed_by_the_test_that_covers_it():
     done = check("--only", CHEAP)
     assert done.returncode == 0, done.stdout + done.stderr
