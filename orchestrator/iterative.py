@@ -16,9 +16,11 @@ not converged). The converged step is the implicit one: every input is held at t
 coupled solution at the end of the step, which for an algebraic loop is the
 simultaneous (monolithic) solution at each communication point.
 
-The engine is a callable ``engine(stepping, k_begin, k_end)`` over the master's
-:class:`~orchestrator.master.Stepping`, whose plan entries carry ``save_state`` and
-``restore_state`` (made by the adapters, :mod:`orchestrator.adapters.state`).
+The engine is a callable ``engine(stepping, k_begin, k_end)`` over a
+:class:`~orchestrator.stepping.Stepping`, whose plan entries carry ``save_state`` and
+``restore_state`` (made by the adapters, :mod:`orchestrator.adapters.state`). Each pass
+is the plain one (:func:`orchestrator.stepping.advance`, step multiples included), and
+each step is finished as a plain one (``stepping.finish_step``).
 """
 from __future__ import annotations
 
@@ -28,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .signals import write_signals
+from .stepping import Stepping, advance
 
 log = logging.getLogger(__name__)
 
@@ -53,25 +56,10 @@ class IterationStats:
 class IterativeCoupling:
     """The stepping engine of ``jacobi-iterative`` and ``gauss-seidel-iterative``."""
 
-    def __init__(self, gauss_seidel: bool, tolerance: float, max_iterations: int):
-        self.gauss_seidel = gauss_seidel
+    def __init__(self, tolerance: float, max_iterations: int):
         self.tolerance = tolerance
         self.max_iterations = max_iterations
         self.stats = IterationStats()
-
-    def one_pass(self, due, t: float, t_next: float, h_due) -> None:
-        """One Jacobi or Gauss-Seidel pass over the components due, from t."""
-        if self.gauss_seidel:
-            for entry, h in zip(due, h_due):
-                entry.set_inputs(t)
-                entry.do_step(t, h)
-                entry.get_outputs(t_next)
-            return
-        for entry, h in zip(due, h_due):
-            entry.set_inputs(t)
-            entry.do_step(t, h)
-        for entry in due:
-            entry.get_outputs(t_next)
 
     def scaled_change(self, current: np.ndarray, previous: np.ndarray) -> float:
         """Largest |change| / max(1, |value|) over the exchanged Real values."""
@@ -79,24 +67,23 @@ class IterativeCoupling:
             return 0.0
         return float(np.max(np.abs(current - previous) / np.maximum(1.0, np.abs(current))))
 
-    def __call__(self, run, k_begin: int, k_end: int) -> None:
-        t0, h, n, finish = run.start_s, run.step_s, run.n_steps, run.finish_step
+    def __call__(self, run: Stepping, k_begin: int, k_end: int) -> None:
+        t0, h, n, finish, gauss_seidel = run.start_s, run.step_s, run.n_steps, run.finish_step, run.gauss_seidel
         real = run.buffers["real"]
         exchanged = real[: len(run.layout.slot_names["real"])]
         period, stats = len(run.schedule), self.stats
         for k in range(k_begin, k_end):
             t, t_next = t0 + k * h, t0 + (k + 1) * h
-            due = run.schedule[k % period]
-            h_due = [e.h_multiple if k + e.multiple <= n else (n - k) * h for e in due]
-            for entry in due:
+            entries, due = run.schedule[k % period], run.due[k % period]
+            for entry in entries:
                 entry.save_state(t)
             previous = None
             change = np.inf
             for iteration in range(self.max_iterations):
                 if iteration:
-                    for entry in due:
+                    for entry in entries:
                         entry.restore_state(t)
-                self.one_pass(due, t, t_next, h_due)
+                advance(due, k, n, t, t_next, h, gauss_seidel)
                 # the next pass sees the signals at the end of the step, as the outputs
                 write_signals(run.signals, real, t_next)
                 stats.passes += 1

@@ -11,23 +11,16 @@ Design for speed (the loop runs 10^5 to 10^6 macro steps):
   pre-built ctypes array, then set with one FMI set call (:mod:`orchestrator.adapters`).
 * Results go into pre-allocated numpy arrays.
 
-Algorithms: Jacobi (every component due at a step advances from the same exchanged
-values, then all their outputs are read) and Gauss-Seidel (components advance one
-after the other in the order of :func:`orchestrator.system.gauss_seidel_order`, each
-seeing the outputs just produced by those before it); one loop each, chosen once per
-run. Multi-rate: a component with ``step_multiple`` m advances at base steps
-k = 0, m, 2m, ... over m base steps (the last one possibly shorter), with its inputs
-held over that step; its outputs are published as soon as it has stepped.
+The stepping pass (Jacobi or Gauss-Seidel over the components due, step multiples as
+sample-and-hold, then signals, NaN check and recording) is written once, in
+:mod:`orchestrator.stepping`, with the chunker that runs an engine over the base
+steps. Two engines ship: ``native`` (the default: :mod:`orchestrator.native` runs the
+pass in a compiled kernel, with the same arithmetic, so bit for bit the same results)
+and ``python`` (:func:`orchestrator.stepping.python_steps`, the reference, and what
+steps a Model Exchange component); any other engine can run any chunk of steps on the
+same buffers.
 
-The stepping loop is an *engine*: a function ``engine(stepping, k_begin, k_end)`` that
-runs base steps ``k_begin`` to ``k_end - 1`` of a prepared :class:`Stepping` and leaves
-``stepping.k_done`` and ``stepping.row`` as the steps done and rows recorded. Two
-engines ship: ``native`` (the default: :mod:`orchestrator.native` runs the loop in a
-compiled kernel, with the same arithmetic, so bit for bit the same results) and
-``python`` (the loops below, the reference, and what steps a Model Exchange
-component); any other engine can run any chunk of steps on the same buffers.
-
-Coupling accuracy (issue 12), each in its own module over the same Stepping:
+Coupling accuracy, each in its own module over the same Stepping and the same pass:
 :mod:`orchestrator.iterative` (``jacobi-iterative``, ``gauss-seidel-iterative``: each
 step repeated from saved FMU states until it settles), :mod:`orchestrator.extrapolation`
 (input slopes set with the inputs), :mod:`orchestrator.stepcontrol` (the master
@@ -43,52 +36,29 @@ result; anything else is a bug and propagates (the instances are freed first).
 from __future__ import annotations
 
 import logging
-import math
 import signal
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from . import interruption, native
-from .adapters import FmiCalls, FmuFactory, Instance, InstanceFactory
+from .adapters import FmuFactory, Instance, InstanceFactory
 from .errors import Interrupted, ScenarioError, SimulationError
-from .exchange import BUFFER_DTYPES, ExchangeLayout, build_layout, check_finite
+from .exchange import BUFFER_DTYPES, build_layout, check_finite
 from .extrapolation import SlopeTracker
 from .iterative import ITERATIVE_METHODS, IterativeCoupling
 from .modeldesc import EXCHANGEABLE_KINDS
-from .progress import progress_meter
 from .results import RunData
-from .signals import SignalTable, SignalWriter, signal_table, signal_writers, write_signals
+from .signals import signal_table, signal_writers, write_signals
 from .snapshot import Snapshot, restore_snapshot, save_snapshot, snapshot_step
 from .stepcontrol import StepControl, step_control_for
+from .stepping import Engine, StepEntry, Stepping, python_steps, run_in_chunks
 from .system import System
 
 log = logging.getLogger(__name__)
-
-#: Wall time of one chunk of steps: how late the run reacts to a stop request.
-CHUNK_WALL_S = 0.1
-#: Show the progress bar on runs expected to take longer than this [s] or on runs
-#: of at least BAR_MIN_STEPS steps.
-BAR_AFTER_S = 3.0
-BAR_MIN_STEPS = 20000
-
-
-@dataclass
-class StepEntry:
-    """One component in the stepping loop."""
-
-    multiple: int                       # step multiple m
-    h_multiple: float                   # m * h, its full communication step
-    set_inputs: Callable[[float], None]
-    do_step: Callable[[float, float], None]
-    get_outputs: Callable[[float], None]
-    name: str = ""                      # the component
-    calls: FmiCalls | None = None       # its FMI functions, for a compiled engine
-    save_state: Callable[[float], None] | None = None     # rollback (orchestrator.iterative, .stepcontrol)
-    restore_state: Callable[[float], None] | None = None
 
 
 def inputs_with_derivatives(set_inputs: Callable[[float], None],
@@ -100,121 +70,6 @@ def inputs_with_derivatives(set_inputs: Callable[[float], None],
     return set_inputs_and_slopes
 
 
-def step_schedule(plan: list[StepEntry]) -> list[list[StepEntry]]:
-    """The entries due at base step k, indexed by k modulo the least common multiple
-    of the step multiples: a component with multiple m is due at k = 0, m, 2m, ...
-    (in plan order)."""
-    period = math.lcm(*(e.multiple for e in plan)) if plan else 1
-    return [[e for e in plan if k % e.multiple == 0] for k in range(period)]
-
-
-@dataclass
-class Stepping:
-    """A run prepared for stepping: what an engine reads and advances."""
-
-    layout: ExchangeLayout
-    buffers: dict[str, np.ndarray]
-    plan: list[StepEntry]
-    signals: list[SignalWriter]
-    start_s: float
-    step_s: float
-    n_steps: int
-    decimation: int
-    times: np.ndarray
-    recorded: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]  # (kind, buffer, slots, rows)
-    extra_getters: list[Callable[[float], None]]
-    signal_tables: list[SignalTable] = field(default_factory=list)  # per layout.signals entry
-    method: str = "jacobi"               # the scenario's method ("jacobi", "gauss-seidel", or an iterative one)
-    k_done: int = 0
-    row: int = 0
-    schedule: list[list[StepEntry]] = field(default_factory=list)
-    due: list[list[tuple]] = field(default_factory=list)
-    finish_step: Callable[[int, float], None] | None = None
-    after_step: Callable[[float], None] | None = None   # e.g. the extrapolation's slopes, at t_next
-
-    def __post_init__(self):
-        self.schedule = step_schedule(self.plan)
-        # the loops unpack plain tuples (faster than attribute access, 10^6 times)
-        self.due = [[(e.multiple, e.h_multiple, e.set_inputs, e.do_step, e.get_outputs) for e in entries]
-                    for entries in self.schedule]
-        self.finish_step = self._make_finish_step()
-
-    def record(self, t: float) -> None:
-        """Read the recorded extras at time t, then store the recorded columns as the next row."""
-        self.read_extras(t)
-        self.store_row(t)
-
-    def read_extras(self, t: float) -> None:
-        for get_extra in self.extra_getters:
-            get_extra(t)
-
-    def store_row(self, t: float) -> None:
-        self.times[self.row] = t
-        for _, buffer, slots, rows in self.recorded:
-            np.take(buffer, slots, out=rows[self.row])
-        self.row += 1
-
-    def _make_finish_step(self) -> Callable[[int, float], None]:
-        """finish_step(k_done, t_next), after base step k_done - 1: the ``after_step``
-        hook (input extrapolation's slopes), the signals at t_next; every ``decimation`` steps and at the end, the recorded extras; the
-        NaN stop (over the exchanged values, and on a recorded step over the extras
-        just read, so no row holds a NaN); then the row."""
-        layout, buffers, signals = self.layout, self.buffers, self.signals
-        real = buffers["real"]
-        real_exchanged = real[: len(layout.slot_names["real"])]
-        decimation, n_steps, read_extras, store_row = self.decimation, self.n_steps, self.read_extras, self.store_row
-        after_step = self.after_step
-
-        def finish_step(k_done: int, t_next: float) -> None:
-            if after_step is not None:
-                after_step(t_next)
-            for function, slot, buffer, position_slot in signals:
-                buffer[slot] = function(t_next if position_slot is None else real[position_slot])
-            recording = k_done % decimation == 0 or k_done == n_steps
-            if recording:
-                read_extras(t_next)
-            total = real_exchanged.sum()
-            if total - total != 0.0:  # NaN or inf somewhere in the exchanged values
-                check_finite(layout, buffers, t_next)
-            self.k_done = k_done
-            if recording:
-                store_row(t_next)
-        return finish_step
-
-
-def jacobi_steps(run: Stepping, k_begin: int, k_end: int) -> None:
-    """Jacobi: the components due advance from the same values, then publish."""
-    t0, h, n, schedule, finish = run.start_s, run.step_s, run.n_steps, run.due, run.finish_step
-    period = len(schedule)
-    for k in range(k_begin, k_end):
-        t = t0 + k * h
-        due = schedule[k % period]
-        for m, h_m, set_inputs, do_step, _ in due:
-            set_inputs(t)
-            do_step(t, h_m if k + m <= n else (n - k) * h)
-        t_next = t0 + (k + 1) * h
-        for _, _, _, _, get_outputs in due:
-            get_outputs(t_next)
-        finish(k + 1, t_next)
-
-
-def gauss_seidel_steps(run: Stepping, k_begin: int, k_end: int) -> None:
-    """Gauss-Seidel: each component due advances and publishes in turn."""
-    t0, h, n, schedule, finish = run.start_s, run.step_s, run.n_steps, run.due, run.finish_step
-    period = len(schedule)
-    for k in range(k_begin, k_end):
-        t = t0 + k * h
-        t_next = t0 + (k + 1) * h
-        for m, h_m, set_inputs, do_step, get_outputs in schedule[k % period]:
-            set_inputs(t)
-            do_step(t, h_m if k + m <= n else (n - k) * h)
-            get_outputs(t_next)
-        finish(k + 1, t_next)
-
-
-#: the Python stepping loop of each master algorithm
-PYTHON_ENGINES = {"jacobi": jacobi_steps, "gauss-seidel": gauss_seidel_steps}
-Engine = Callable[[Stepping, int, int], None]
 #: the engines Master.run steps with by name
 ENGINE_NAMES = ("native", "python")
 #: why a step-controlled run is stepped in Python (the controller steps the plan itself)
@@ -230,6 +85,44 @@ class LoopRecord:
     wall_s: float | None = None
     cpu_s: float | None = None
     breakdown_s: dict[str, float] | None = None
+
+
+@dataclass
+class Coupling:
+    """How a run couples its components beyond the plain fixed-step pass."""
+
+    iteration: IterativeCoupling | None = None   # an iterative method's engine
+    controller: StepControl | None = None        # communication step control
+
+    @property
+    def repeats_steps(self) -> bool:
+        """Whether steps are repeated from saved FMU states (and stepped in Python)."""
+        return self.iteration is not None or self.controller is not None
+
+    def report(self, data: RunData) -> None:
+        """The coupling's outcome: one log line, its statistics in the run's summary."""
+        if self.iteration is not None:
+            self.iteration.log_outcome()
+            data.coupling = {"iteration": self.iteration.stats.as_summary()}
+        if self.controller is not None:
+            self.controller.log_outcome()
+            self.controller.add_step_column(data)
+            data.coupling = {"step_control": self.controller.stats.as_summary()}
+
+
+@dataclass
+class RunStop:
+    """Why a run ended before its stop time (nothing: it did not)."""
+
+    error: str | None = None
+    interrupted_by: int | None = None    # the signal number of a stop request or Ctrl-C
+
+
+def stop_by_error(e: SimulationError) -> RunStop:
+    """The simulation's own error (an FMI call, a NaN, an FMU that cannot be loaded):
+    the run ends incomplete with its message."""
+    log.error("run stopped: %s", e)
+    return RunStop(str(e))
 
 
 class Master:
@@ -338,8 +231,8 @@ class Master:
                     stepped_before = stepped_before | set(range(real.output_start, real.output_start + len(real.output_vrs)))
             if set_derivatives is not None:
                 set_inputs = inputs_with_derivatives(set_inputs, set_derivatives)
-            entry = StepEntry(multiple, multiple * sc.step_s, set_inputs, inst.make_do_step(timing, rollback),
-                              inst.make_get_outputs(), name, inst.fmi_calls())
+            entry = StepEntry(multiple, set_inputs, inst.make_do_step(timing, rollback), inst.make_get_outputs(),
+                              name, inst.fmi_calls())
             if rollback:
                 entry.save_state, entry.restore_state = inst.make_state_keeping()
             plan.append(entry)
@@ -348,7 +241,7 @@ class Master:
         return Stepping(self.layout, self.buffers, plan, self.signals, sc.start_time_s, sc.step_s, n_steps, dec,
                         np.zeros(n_rows), recorded, extra_getters,
                         [signal_table(feed) for feed in self.system.signals], sc.method,
-                        after_step=slopes.after_step if slopes is not None else None)
+                        gauss_seidel=base_method == "gauss-seidel", after_step=slopes.after_step if slopes is not None else None)
 
     def slope_tracker(self) -> SlopeTracker:
         """The slopes of the exchanged Real values for input extrapolation, with the
@@ -374,7 +267,7 @@ class Master:
         ``engine``: ``"native"`` (the compiled kernel; a system it cannot step, such as
         one with a Model Exchange component, or a coupling it does not do, such as an
         iterative method, input extrapolation or step control, runs on Python, with
-        one log line), ``"python"`` (the reference loops), or an engine function.
+        one log line), ``"python"`` (the reference loop), or an engine function.
 
         ``snapshot_at_s`` with ``snapshot_file``: save the whole system there at that
         time (:mod:`orchestrator.snapshot`) and go on. ``restore``: a snapshot and
@@ -382,62 +275,41 @@ class Master:
         :func:`~orchestrator.snapshot.check_snapshot_fits`): continue from there."""
         if not callable(engine) and engine not in ENGINE_NAMES:
             raise ValueError(f"engine must be 'native' or 'python' (or an engine function), not {engine!r}")
-        sc = self.sc
         wall0 = time.perf_counter()
-        iteration = self._iterative_coupling()
-        controller = step_control_for(self.system) if sc.step_control is not None else None
-        k_snapshot = snapshot_step(self.system, snapshot_at_s, "--snapshot-at") if snapshot_at_s is not None else None
-        if controller is not None and (k_snapshot is not None or restore is not None):
-            raise ScenarioError(sc.path, "$.algorithm.step_control", "snapshots are taken on the fixed step grid; "
-                                                                     "a step-controlled run cannot save or restore one")
+        coupling = self.coupling()
+        k_snapshot = self.snapshot_rules(coupling, snapshot_at_s, restore)
         fmu_time = [0.0] if timing else None
-        error, interrupted_by = None, None
-        stepping = None
-        loop = LoopRecord()
+        stop, stepping, loop = RunStop(), None, LoopRecord()
         try:
             self.initialize()
-            if iteration is not None or controller is not None:
+            if coupling.repeats_steps:
                 self.check_rollback_possible()
             stepping = self.prepare_stepping(fmu_time)
             if restore is not None:
                 restore_snapshot(*restore, stepping, self.instances, self.slopes)
             else:
-                stepping.record(sc.start_time_s)
-            step_engine, loop.engine = self._choose_engine(stepping, engine, timing, iteration, controller)
-            loop_wall0, loop_cpu0 = time.perf_counter(), time.process_time()
-            try:
-                if controller is not None:
-                    controller.run(stepping)
-                else:
-                    self._step_fixed(stepping, step_engine, progress, k_snapshot, snapshot_file)
-            finally:
-                if timing and isinstance(step_engine, native.NativeEngine):
-                    fmu_time[0] = step_engine.fmu_step_time_s
-                    loop.breakdown_s = step_engine.timing_breakdown_s()
-            loop.wall_s, loop.cpu_s = time.perf_counter() - loop_wall0, time.process_time() - loop_cpu0
+                stepping.record(self.sc.start_time_s)
+            step_engine, loop.engine = self._choose_engine(stepping, engine, timing, coupling)
+            self._step(stepping, step_engine, coupling, progress, k_snapshot, snapshot_file, loop, fmu_time)
         except SimulationError as e:
-            error = str(e)
-            log.error("run stopped: %s", error)
+            stop = stop_by_error(e)
         except (Interrupted, KeyboardInterrupt) as e:  # KeyboardInterrupt: Ctrl-C without stop_on_signals
-            interrupted_by = e.signal_number if isinstance(e, Interrupted) else signal.SIGINT
-            t = sc.start_time_s + (stepping.k_done if stepping is not None else 0) * sc.step_s
-            if isinstance(e, Interrupted) and stepping is not None and stepping.times[stepping.row - 1] < t:
-                stepping.record(t)  # stopped between chunks: the values at t are consistent, keep them
-            error = (f"interrupted by {interruption.signal_name(interrupted_by)} at t = {t:.6g} s "
-                     f"(stop time {sc.stop_time_s:g} s)")
-            log.error("run stopped: %s", error)
+            stop = self._stop_by_signal(e, stepping)
         finally:
             self.cleanup()
-        data = self._run_data(stepping, error, time.perf_counter() - wall0, fmu_time, loop)
-        data.interrupted_by = interrupted_by
-        if iteration is not None:
-            iteration.log_outcome()
-            data.coupling = {"iteration": iteration.stats.as_summary()}
-        if controller is not None:
-            controller.log_outcome()
-            controller.add_step_column(data)
-            data.coupling = {"step_control": controller.stats.as_summary()}
+        data = self._run_data(stepping, stop.error, time.perf_counter() - wall0, fmu_time, loop)
+        data.interrupted_by = stop.interrupted_by
+        coupling.report(data)
         return data
+
+    # -- coupling policy -----------------------------------------------------------------
+    def coupling(self) -> Coupling:
+        """What the scenario's algorithm asks beyond the plain fixed-step pass: an
+        iterative method's engine or a step control; ScenarioError for a combination
+        that is not run."""
+        sc = self.sc
+        controller = step_control_for(self.system) if sc.step_control is not None else None
+        return Coupling(self._iterative_coupling(), controller)
 
     def _iterative_coupling(self) -> IterativeCoupling | None:
         """The engine of an iterative method (None for the plain ones); ScenarioError
@@ -449,38 +321,7 @@ class Master:
             raise ScenarioError(sc.path, "$.algorithm.extrapolation",
                                 f"{sc.method} sets each input to its end-of-step value in the repeated passes; "
                                 f"it is not combined with input extrapolation (use \"extrapolation\": \"none\")")
-        return IterativeCoupling(ITERATIVE_METHODS[sc.method] == "gauss-seidel", sc.iteration_tolerance,
-                                 sc.max_iterations)
-
-    def _choose_engine(self, stepping: Stepping, engine: str | Engine, timing: bool,
-                       iteration: IterativeCoupling | None, controller: StepControl | None) -> tuple[Engine, str]:
-        """The engine function for this run and its name (once per run). The kernel
-        steps plain fixed-step Jacobi and Gauss-Seidel; the iterative methods (their
-        own engine, over saved FMU states), input extrapolation and step control (which
-        steps the plan itself) run on Python."""
-        python_engine = iteration or PYTHON_ENGINES[self.sc.method]
-        python_only = STEP_CONTROL_REASON if controller is not None else native.coupling_reason(stepping)
-        if callable(engine):
-            name = getattr(engine, "__name__", type(engine).__name__)
-            if iteration is None and controller is None:
-                return engine, name
-            log.info("engine %s not used: %s; stepping with the Python engine", name, python_only)
-            return python_engine, "python"
-        if engine == "native":
-            reason = python_only or native.unsupported_reason(stepping)
-            if reason is None:
-                return native.NativeEngine(stepping, timing), "native"
-            log.info("native engine not used: %s; stepping with the Python engine", reason)
-        return python_engine, "python"
-
-    def _step_fixed(self, stepping: Stepping, engine: Engine, progress: bool, k_snapshot: int | None,
-                    snapshot_file: str | Path | None) -> None:
-        """The fixed-step run from ``stepping.k_done`` (0, or a restored snapshot's) to
-        the stop, saving a snapshot on the way when asked."""
-        if k_snapshot is not None and k_snapshot >= stepping.k_done:
-            self._step_all(stepping, engine, progress, k_snapshot, self.system.expected_wall_s)
-            save_snapshot(snapshot_file, self.system, stepping, self.instances, self.slopes)
-        self._step_all(stepping, engine, progress, stepping.n_steps, self.system.expected_wall_s)
+        return IterativeCoupling(sc.iteration_tolerance, sc.max_iterations)
 
     def check_rollback_possible(self) -> None:
         """ScenarioError when a component cannot get and set its FMU state."""
@@ -491,33 +332,81 @@ class Master:
                                     f"({self.system.components[name].spec.fmu}) cannot get and set its state "
                                     f"(canGetAndSetFMUstate is false); use \"jacobi\" or \"gauss-seidel\"")
 
-    @staticmethod
-    def _step_all(stepping: Stepping, engine: Engine, progress: bool, k_end: int,
-                  expected_wall_s: float = 0.0) -> None:
-        """Base steps from ``stepping.k_done`` to ``k_end``, in chunks of about
-        CHUNK_WALL_S of wall time (1/200 of the run at most when a progress bar is
-        shown); between chunks a stop request (SIGINT/SIGTERM,
-        :mod:`orchestrator.interruption`) ends the run."""
-        n_steps, k_begin = stepping.n_steps, stepping.k_done
-        n_here = k_end - k_begin
-        show_bar = progress and (n_here >= BAR_MIN_STEPS or expected_wall_s * n_here / max(1, n_steps) > BAR_AFTER_S)
-        bar = progress_meter(n_here, "step", "simulating", time_per_unit_s=stepping.step_s,
-                             start_time_s=stepping.start_s + k_begin * stepping.step_s) if show_bar else None
-        wall_per_step = expected_wall_s / n_steps if expected_wall_s > 0 else 5e-5
-        chunk = max(1, min(max(1, n_here), int(CHUNK_WALL_S / wall_per_step)))
-        if bar is not None:
-            chunk = min(chunk, max(1, n_steps // 200))
+    # -- snapshot rules ------------------------------------------------------------------
+    def snapshot_rules(self, coupling: Coupling, snapshot_at_s: float | None,
+                       restore: tuple[Snapshot, list] | None) -> int | None:
+        """The base step after which to save a snapshot (None: none); ScenarioError for
+        a time off the grid, or for a snapshot of a step-controlled run (it leaves the
+        fixed grid)."""
+        k_snapshot = snapshot_step(self.system, snapshot_at_s, "--snapshot-at") if snapshot_at_s is not None else None
+        if coupling.controller is not None and (k_snapshot is not None or restore is not None):
+            raise ScenarioError(self.sc.path, "$.algorithm.step_control",
+                                "snapshots are taken on the fixed step grid; a step-controlled run cannot save or "
+                                "restore one")
+        return k_snapshot
+
+    # -- engine choice -------------------------------------------------------------------
+    def _choose_engine(self, stepping: Stepping, engine: str | Engine, timing: bool,
+                       coupling: Coupling) -> tuple[Engine, str]:
+        """The engine function for this run and its name (once per run). The kernel
+        steps plain fixed-step Jacobi and Gauss-Seidel; the iterative methods (their
+        own engine, over saved FMU states), input extrapolation and step control (which
+        steps the plan itself) run on Python."""
+        python_engine = coupling.iteration or python_steps
+        python_only = STEP_CONTROL_REASON if coupling.controller is not None else native.coupling_reason(stepping)
+        if callable(engine):
+            name = getattr(engine, "__name__", type(engine).__name__)
+            if not coupling.repeats_steps:
+                return engine, name
+            log.info("engine %s not used: %s; stepping with the Python engine", name, python_only)
+            return python_engine, "python"
+        if engine == "native":
+            reason = python_only or native.unsupported_reason(stepping)
+            if reason is None:
+                return native.NativeEngine(stepping, timing), "native"
+            log.info("native engine not used: %s; stepping with the Python engine", reason)
+        return python_engine, "python"
+
+    # -- stepping ------------------------------------------------------------------------
+    def _step(self, stepping: Stepping, engine: Engine, coupling: Coupling, progress: bool,
+              k_snapshot: int | None, snapshot_file: str | Path | None, loop: LoopRecord,
+              fmu_time: list | None) -> None:
+        """Step the prepared run to its stop (step control steps it itself), timing the
+        loop into ``loop`` (and a timed native run's doStep time into ``fmu_time``)."""
+        loop_wall0, loop_cpu0 = time.perf_counter(), time.process_time()
         try:
-            for k in range(k_begin, k_end, chunk):
-                if interruption.requested() is not None:
-                    raise Interrupted(interruption.requested())
-                k_stop = min(k_end, k + chunk)
-                engine(stepping, k, k_stop)
-                if bar is not None:
-                    bar.update(k_stop - k)
+            if coupling.controller is not None:
+                coupling.controller.run(stepping)
+            else:
+                self._step_fixed(stepping, engine, progress, k_snapshot, snapshot_file)
         finally:
-            if bar is not None:
-                bar.close()
+            if fmu_time is not None and isinstance(engine, native.NativeEngine):
+                fmu_time[0] = engine.fmu_step_time_s
+                loop.breakdown_s = engine.timing_breakdown_s()
+        loop.wall_s, loop.cpu_s = time.perf_counter() - loop_wall0, time.process_time() - loop_cpu0
+
+    def _step_fixed(self, stepping: Stepping, engine: Engine, progress: bool, k_snapshot: int | None,
+                    snapshot_file: str | Path | None) -> None:
+        """The fixed-step run from ``stepping.k_done`` (0, or a restored snapshot's) to
+        the stop, saving a snapshot on the way when asked."""
+        expected_wall_s = self.system.expected_wall_s
+        if k_snapshot is not None and k_snapshot >= stepping.k_done:
+            run_in_chunks(stepping, engine, k_snapshot, progress, expected_wall_s)
+            save_snapshot(snapshot_file, self.system, stepping, self.instances, self.slopes)
+        run_in_chunks(stepping, engine, stepping.n_steps, progress, expected_wall_s)
+
+    # -- error mapping -------------------------------------------------------------------
+    def _stop_by_signal(self, e: Interrupted | KeyboardInterrupt, stepping: Stepping | None) -> RunStop:
+        """A stop request or Ctrl-C: the run ends at the last step done, with the values
+        there recorded when the stop came between chunks."""
+        sc = self.sc
+        number = e.signal_number if isinstance(e, Interrupted) else signal.SIGINT
+        t = sc.start_time_s + (stepping.k_done if stepping is not None else 0) * sc.step_s
+        if isinstance(e, Interrupted) and stepping is not None and stepping.times[stepping.row - 1] < t:
+            stepping.record(t)  # stopped between chunks: the values at t are consistent, keep them
+        error = f"interrupted by {interruption.signal_name(number)} at t = {t:.6g} s (stop time {sc.stop_time_s:g} s)"
+        log.error("run stopped: %s", error)
+        return RunStop(error, number)
 
     def _run_data(self, stepping: Stepping | None, error: str | None, wall_s: float,
                   fmu_time: list | None, loop: LoopRecord) -> RunData:

@@ -27,7 +27,10 @@ Recording stays on the scenario's fixed grid (step_s * decimation): a row fallin
 inside an accepted step is interpolated linearly between the step's two ends (Integer
 and Boolean values keep the step's start value until its end). The step that
 produced each row is recorded as the column ``master.step_s``. All components step
-together at every communication step (no step multiples).
+together at every communication step (no step multiples), by the plain pass
+(:func:`orchestrator.stepping.advance`); an accepted step is finished as a plain one
+(:func:`orchestrator.stepping.step_finisher`: signals, recorded extras, NaN check),
+its rows stored by the interpolation above.
 """
 from __future__ import annotations
 
@@ -38,8 +41,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ScenarioError
-from .exchange import ExchangeLayout, build_layout, check_finite
+from .exchange import ExchangeLayout, build_layout
 from .signals import write_signals
+from .stepping import Stepping, advance, step_finisher
 from .system import System
 
 log = logging.getLogger(__name__)
@@ -77,32 +81,21 @@ class StepControl:
     """Runs a prepared Stepping from its start to its stop with controlled steps."""
 
     def __init__(self, method: str, tolerance: float, min_step_s: float, max_step_s: float,
-                 bonds: list[tuple[str, int, int]], gauss_seidel: bool):
+                 bonds: list[tuple[str, int, int]]):
         self.method = method
         self.tolerance = tolerance
         self.min_step_s = min_step_s
         self.max_step_s = max_step_s
         self.bonds = bonds                 # (label, effort slot, flow slot)
-        self.gauss_seidel = gauss_seidel
         self.stats = StepControlStats(method, tolerance)
         self.last_residuals: list[float] = []
         self.step_rows: np.ndarray | None = None   # the step that produced each recorded row
 
     # -- one attempt ------------------------------------------------------------------
-    def advance(self, run, t: float, h: float) -> None:
-        """All components from t over h (Jacobi or Gauss-Seidel), then the signals."""
-        plan = run.plan
-        if self.gauss_seidel:
-            for entry in plan:
-                entry.set_inputs(t)
-                entry.do_step(t, h)
-                entry.get_outputs(t + h)
-        else:
-            for entry in plan:
-                entry.set_inputs(t)
-                entry.do_step(t, h)
-            for entry in plan:
-                entry.get_outputs(t + h)
+    def advance(self, run: Stepping, t: float, h: float) -> None:
+        """All components from t over h (one step of h for each: k = 0 of a run of one
+        step, step control has no step multiples), then the signals at t + h."""
+        advance(run.due[0], 0, 1, t, t + h, h, run.gauss_seidel)
         write_signals(run.signals, run.buffers["real"], t + h)
         self.stats.fmu_steps += 1
 
@@ -136,19 +129,17 @@ class StepControl:
         return float(np.max(np.abs(small - big) / np.maximum(1.0, np.abs(small)))) / self.tolerance
 
     # -- the run ----------------------------------------------------------------------
-    def run(self, run) -> None:
+    def run(self, run: Stepping) -> None:
         """Step a prepared Stepping (row 0 recorded) from run.start_s to the stop;
         record the grid rows, and the step used at each in ``self.step_rows``."""
         outputs = exchanged_output_slots(run.layout)
         step_rows = self.step_rows = np.zeros(len(run.times))
         t0, n, h_grid = run.start_s, run.n_steps, run.step_s
         t_stop = t0 + n * h_grid
-        grid = [t0 + min(r * run.decimation, n) * h_grid for r in range(1, len(run.times))]
-        next_row = 0
         t, h = t0, min(max(h_grid, self.min_step_s), self.max_step_s)
-        for get_extra in run.extra_getters:
-            get_extra(t)
-        before = {kind: buffer.copy() for kind, buffer in run.buffers.items()}
+        run.read_extras(t)
+        recorder = GridRecorder(run, step_rows)
+        finish = step_finisher(run, store=recorder.store)
         step_rows[0] = h
         stats = self.stats
         while t < t_stop - 1e-12 * max(1.0, abs(t_stop)):
@@ -156,21 +147,16 @@ class StepControl:
             for entry in run.plan:
                 entry.save_state(t)
             while True:
-                measure = self.attempt(run, t, h, before, outputs)
+                measure = self.attempt(run, t, h, recorder.before, outputs)
                 if measure <= 1.0 or h <= self.min_step_s * (1 + 1e-12):
                     break
                 stats.rejected += 1
-                self.restore(run, t, before)
+                self.restore(run, t, recorder.before)
                 h = max(self.min_step_s, h * max(SHRINK_LIMIT, SAFETY / math.sqrt(measure)))
             t_next = t + h if t + h < t_stop else t_stop
-            for get_extra in run.extra_getters:  # before the NaN check, so no row holds a NaN
-                get_extra(t_next)
-            check_finite(run.layout, run.buffers, t_next)
-            after = {kind: buffer.copy() for kind, buffer in run.buffers.items()}
-            while next_row < len(grid) and grid[next_row] <= t_next + 1e-12 * max(1.0, abs(t_next)):
-                self.record_interpolated(run, grid[next_row], t, t_next, before, after)
-                step_rows[run.row - 1] = h
-                next_row += 1
+            recorder.h = h
+            # the grid steps passed (all of them at the stop), for a run stopped on the way
+            finish(n if t_next >= t_stop else min(n - 1, int((t_next - t0) / h_grid)), t_next)
             stats.accepted += 1
             stats.smallest_step_s = min(stats.smallest_step_s, h)
             stats.largest_step_s = max(stats.largest_step_s, h)
@@ -180,26 +166,10 @@ class StepControl:
                 stats.largest_measure = max(stats.largest_measure, measure)
             for (label, _, _), residual in zip(self.bonds, self.last_residuals):
                 stats.energy_residual_J[label] = stats.energy_residual_J.get(label, 0.0) + residual
-            before = after
             t = t_next
             grow = GROWTH_LIMIT if measure <= 0 else min(GROWTH_LIMIT, max(SHRINK_LIMIT, SAFETY / math.sqrt(measure)))
             h = min(self.max_step_s, max(self.min_step_s, h * grow))
         run.k_done = n
-
-    @staticmethod
-    def record_interpolated(run, t_row: float, t: float, t_next: float, before: dict, after: dict) -> None:
-        """One grid row at t_row in [t, t_next]: Real values on the line between the
-        step's ends, Integer and Boolean values of the start until the end is reached."""
-        w = (t_row - t) / (t_next - t) if t_next > t else 1.0
-        at_end = t_row >= t_next - 1e-12 * max(1.0, abs(t_next))
-        run.times[run.row] = t_row
-        for kind, _, slots, rows in run.recorded:
-            if kind == "real":
-                a, b = before["real"][slots], after["real"][slots]
-                rows[run.row] = b if at_end else a + (b - a) * w
-            else:
-                rows[run.row] = (after if at_end else before)[kind][slots]
-        run.row += 1
 
     def add_step_column(self, data) -> None:
         """The column of the step that produced each row, into a run's RunData."""
@@ -216,6 +186,49 @@ class StepControl:
         if s.forced:
             log.warning("step control (%s): %d steps above the tolerance %.3g accepted at the smallest step "
                         "(a discontinuity the step cannot resolve)", s.method, s.forced, s.tolerance)
+
+
+class GridRecorder:
+    """Step control's recording: the rows of the scenario's fixed grid (step_s *
+    decimation) that fall inside each accepted step, from the values at the step's two
+    ends; ``store`` is the finisher's store of an accepted step."""
+
+    def __init__(self, run: Stepping, step_rows: np.ndarray):
+        self.run = run
+        self.step_rows = step_rows          # the step that produced each row
+        t0, n, h_grid = run.start_s, run.n_steps, run.step_s
+        self.grid = [t0 + min(r * run.decimation, n) * h_grid for r in range(1, len(run.times))]
+        self.next_row = 0
+        self.t = t0                         # the start of the step being taken
+        self.h = h_grid                     # its size
+        self.before = self.values()         # the values at its start
+
+    def values(self) -> dict[str, np.ndarray]:
+        return {kind: buffer.copy() for kind, buffer in self.run.buffers.items()}
+
+    def store(self, t_next: float) -> None:
+        """The grid rows in (t, t_next] of the step just accepted; t_next starts the next."""
+        run, grid, after = self.run, self.grid, self.values()
+        while self.next_row < len(grid) and grid[self.next_row] <= t_next + 1e-12 * max(1.0, abs(t_next)):
+            self.record_interpolated(grid[self.next_row], t_next, after)
+            self.step_rows[run.row - 1] = self.h
+            self.next_row += 1
+        self.before, self.t = after, t_next
+
+    def record_interpolated(self, t_row: float, t_next: float, after: dict) -> None:
+        """One grid row at t_row in [t, t_next]: Real values on the line between the
+        step's ends, Integer and Boolean values of the start until the end is reached."""
+        run, t, before = self.run, self.t, self.before
+        w = (t_row - t) / (t_next - t) if t_next > t else 1.0
+        at_end = t_row >= t_next - 1e-12 * max(1.0, abs(t_next))
+        run.times[run.row] = t_row
+        for kind, _, slots, rows in run.recorded:
+            if kind == "real":
+                a, b = before["real"][slots], after["real"][slots]
+                rows[run.row] = b if at_end else a + (b - a) * w
+            else:
+                rows[run.row] = (after if at_end else before)[kind][slots]
+        run.row += 1
 
 
 def exchanged_output_slots(layout: ExchangeLayout) -> np.ndarray:
@@ -257,5 +270,4 @@ def step_control_for(system: System) -> StepControl:
     minimum, maximum = control.get("min_step_s", 1e-5), control.get("max_step_s", 0.05)
     if minimum > maximum:
         raise ScenarioError(sc.path, where, f"min_step_s {minimum:g} s is larger than max_step_s {maximum:g} s")
-    return StepControl(control["method"], float(control["tolerance"]), minimum, maximum, bonds,
-                       sc.method == "gauss-seidel")
+    return StepControl(control["method"], float(control["tolerance"]), minimum, maximum, bonds)

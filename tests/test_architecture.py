@@ -18,16 +18,21 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "orchestrator"
 
 #: Layers, lowest first. A module may import modules of lower layers only, and
-#: modules of its own package (e.g. traction.kpis -> traction.columns); a name
-#: ending in "." stands for a whole package.
+#: modules of its own package in its own layer (e.g. traction.kpis ->
+#: traction.columns); a name ending in "." stands for a whole package, whose modules
+#: may have layers of their own (native.*).
 LAYERS = [
     ["errors", "fmus", "modeldesc", "version", "interruption"],  # leaves
     ["scenario", "results", "progress"],             # JSON -> Scenario; generic results
     ["system", "traction.", "listing"],              # build + check; railway KPIs and figures; listings
     ["exchange"],                                    # buffer layout of a built system
     ["signals", "ssp."],                             # signal tables; SSP reader and writer
+    ["stepping"],                                    # the Python stepping pass, its engine, the chunker
     ["adapters.", "iterative", "extrapolation", "stepcontrol", "snapshot"],  # FMI adapters; iterative coupling;
                                                      # input slopes; step control; system snapshots
+    ["native.binding"],                              # the kernel's ctypes mirrors and library
+    ["native.plan"],                                 # what the kernel steps; its plan of a Stepping
+    ["native.engine"],                               # the kernel run as an engine
     ["native.", "preflight"],                        # the compiled stepping engine (over adapters' FMI calls);
                                                      # the scenario tried on each FMU before a run
     ["master"],                                      # initialize and step
@@ -131,8 +136,8 @@ def test_imports_go_down_the_layers():
         for target in targets:
             same_package = package_of(importer) == package_of(target) and package_of(importer) != ""
             inside = target.startswith(importer + ".") if importer else True
-            if same_package or inside:
-                continue  # within one package: only the cycle check below applies
+            if (same_package or inside) and layer_of(target) == layer_of(importer):
+                continue  # within one package and layer: only the cycle check below applies
             if layer_of(target) >= layer_of(importer):
                 wrong.append(f"orchestrator.{importer} (layer {layer_of(importer)}) imports "
                              f"orchestrator.{target} (layer {layer_of(target)})")

@@ -18,8 +18,8 @@ import pytest
 from orchestrator import api, native
 from orchestrator.cli import EXIT_BAD_INPUT, main
 from orchestrator.errors import ScenarioError
-from orchestrator.master import PYTHON_ENGINES
 from orchestrator.scenario import read_json, resolve_scenario_path
+from orchestrator.stepping import python_steps
 
 STOP_S, SNAPSHOT_S = 270.0, 100.0  # the whole of paper1, saved at 100 s
 
@@ -180,7 +180,7 @@ def test_the_native_engine_refuses_a_stepping_with_input_slopes():
         with pytest.raises(ValueError, match="cannot step this run: input extrapolation"):
             native.NativeEngine(stepping)
         calls.append((k_begin, k_end))
-        PYTHON_ENGINES[stepping.method](stepping, k_begin, k_end)
+        python_steps(stepping, k_begin, k_end)
 
     result = api.run(_ramp_supply(1e-2, "linear"), plots=False, engine=checking_engine)
     assert result.complete, result.error

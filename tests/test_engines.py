@@ -17,9 +17,10 @@ import pytest
 import orchestrator
 from orchestrator import fmu_path, native
 from orchestrator.api import prepare
-from orchestrator.master import PYTHON_ENGINES, Master
+from orchestrator.master import Master
 from orchestrator.results import RunData
 from orchestrator.scenario import builtin_scenarios
+from orchestrator.stepping import python_steps
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 
@@ -160,7 +161,7 @@ def run_with_nan_injected(engine_name: str, k_inject: int) -> RunData:
 
     def injecting(stepping, k_begin, k_end):
         engine = engines.setdefault("engine", native.NativeEngine(stepping) if engine_name == "native"
-                                    else PYTHON_ENGINES[stepping.method])
+                                    else python_steps)
         if k_begin < k_inject < k_end:
             engine(stepping, k_begin, k_inject)
             k_begin = k_inject
@@ -192,7 +193,7 @@ def test_engines_take_turns_on_one_run():
     def alternating(stepping, k_begin, k_end):
         compiled = engines.setdefault("native", native.NativeEngine(stepping))
         for turn, k in enumerate(range(k_begin, k_end, 97)):
-            engine = compiled if turn % 2 == 0 else PYTHON_ENGINES[stepping.method]
+            engine = compiled if turn % 2 == 0 else python_steps
             engine(stepping, k, min(k + 97, k_end))
             assert stepping.k_done == min(k + 97, k_end)
 

@@ -33,10 +33,10 @@ from lxml import etree
 from orchestrator import ScenarioError, fmu_path
 from orchestrator.api import export_ssp, run, validate
 from orchestrator.cli import main as cli_main
-from orchestrator.master import Master
 from orchestrator.modeldesc import Variable
 from orchestrator.scenario import MAX_NESTING, builtin_scenarios
 from orchestrator.ssp import NS, SspError, load_ssp
+from orchestrator.stepping import run_in_chunks
 from orchestrator.system import range_problem
 
 REPO = Path(__file__).resolve().parents[1]
@@ -571,6 +571,6 @@ def test_the_bar_shows_on_a_run_expected_to_take_seconds_even_with_few_steps(cap
     """100 steps expected to take 10 s (solver_step 1e-9 makes each step long)."""
     stepping = SimpleNamespace(n_steps=100, step_s=1e-3, start_s=0.0, k_done=0)
     chunks = []
-    Master._step_all(stepping, lambda s, k0, k1: chunks.append((k0, k1)), True, 100, expected_wall_s=10.0)
+    run_in_chunks(stepping, lambda s, k0, k1: chunks.append((k0, k1)), 100, True, expected_wall_s=10.0)
     assert "simulating" in capsys.readouterr().err
     assert chunks[0] == (0, 1) and len(chunks) == 100  # a step takes 0.1 s: one per chunk

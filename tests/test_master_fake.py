@@ -19,10 +19,11 @@ import pytest
 from orchestrator.adapters.blocks import check_status
 from orchestrator.errors import FMULoadError, ScenarioError, SimulationError
 from orchestrator.exchange import build_layout
-from orchestrator.master import Master, gauss_seidel_steps, step_schedule, StepEntry
+from orchestrator.master import Master
 from orchestrator.modeldesc import Variable
 from orchestrator.scenario import ComponentSpec, Scenario
 from orchestrator.snapshot import check_snapshot_fits, read_snapshot
+from orchestrator.stepping import StepEntry, python_steps, step_schedule
 from orchestrator.system import Component, Connection, System
 
 H = 0.5
@@ -343,10 +344,11 @@ def test_the_last_multi_rate_step_ends_at_the_stop_time():
 
 
 def test_step_schedule():
-    entries = [StepEntry(m, m * H, None, None, None) for m in (1, 2, 3)]
+    entries = [StepEntry(m, None, None, None) for m in (1, 2, 3)]
     schedule = step_schedule(entries)
     assert len(schedule) == 6
-    assert [[e.multiple for e in due] for due in schedule] == [[1, 2, 3], [1], [1, 2], [1, 3], [1, 2], [1]]
+    assert [[m for m, _ in due] for due in schedule] == [[1, 2, 3], [1], [1, 2], [1, 3], [1, 2], [1]]
+    assert all(entry.multiple == m for due in schedule for m, entry in due)
 
 
 # ---------------------------------------------------------------------------------
@@ -450,14 +452,14 @@ def test_check_status_raises_only_for_discard_and_worse():
 
 
 def test_another_engine_can_run_chunks_of_steps():
-    """An engine that runs the Python Gauss-Seidel loop 3 steps at a time, called by
+    """An engine that runs the Python engine 3 steps at a time, called by
     the master for the whole run, gives the same result as the default."""
     chunks = []
 
     def engine(stepping, k_begin, k_end):
         for k in range(k_begin, k_end, 3):
             chunks.append((k, min(k + 3, k_end)))
-            gauss_seidel_steps(stepping, k, min(k + 3, k_end))
+            python_steps(stepping, k, min(k + 3, k_end))
 
     models = {"a": Counter(), "b": Hold()}
     system = fake_system(models, [("a.y", "b.u")], "gauss-seidel", 7)
