@@ -268,9 +268,13 @@ def fake_system(models: dict, connections: list[tuple[str, str]], method: str, n
     return System(scenario, comps, conns, [], order or list(models), record)
 
 
-def run_fake(models, connections, method, n_steps, **kw):
+def run_fake(models, connections, method, n_steps, scenario: dict | None = None, **kw):
+    """Run the fake system; ``scenario``: Scenario fields to set on the checked system
+    (the iteration limit, a step control)."""
     factory = FakeFactory(models)
     system = fake_system(models, connections, method, n_steps, **kw)
+    for name, value in (scenario or {}).items():
+        setattr(system.scenario, name, value)
     data = Master(system, factory=factory).run()
     return data, factory
 
@@ -553,6 +557,74 @@ def test_an_iteration_limit_keeps_the_last_pass_and_counts_the_step(caplog):
 def test_iteration_is_refused_for_a_component_without_state():
     with pytest.raises(ScenarioError, match=r"component 'b' .*canGetAndSetFMUstate is false"):
         run_loop("gauss-seidel-iterative", 2, without_state=("b",))
+
+
+# the shared stepping pass under iterative coupling and step control: the same order
+# and the same sample-and-hold as the plain master (orchestrator.stepping)
+
+
+@pytest.mark.parametrize("method, order, seen", [
+    ("gauss-seidel-iterative", ["b", "a"], [0.0, 1.0, 2.0, 3.0]),  # b steps first: a's value from the step before
+    ("gauss-seidel-iterative", ["a", "b"], [1.0, 2.0, 3.0, 4.0]),  # a steps first: its value just produced
+    ("jacobi-iterative", ["a", "b"], [0.0, 1.0, 2.0, 3.0]),        # both from the values at t_k
+])
+def test_one_pass_of_an_iterative_method_is_the_plain_step(method, order, seen):
+    """Limited to one pass (no repetition), an iterative method is its plain method:
+    Counter a feeds Hold b, and b sees what the plain method's order gives it, every
+    recorded value the plain run's; the step still saved every state first."""
+    n, plain_method = 4, method.removesuffix("-iterative")
+    hold = Hold()
+    data, factory = run_fake({"a": Counter(), "b": hold}, [("a.y", "b.u")], method, n,
+                             scenario={"max_iterations": 1}, order=order)
+    assert data.complete, data.error
+    assert hold.seen == seen
+    assert data.coupling["iteration"]["passes"] == n and data.coupling["iteration"]["steps_not_converged"] == 0
+    assert len(factory.of("save_state", "a")) == n and not factory.of("restore_state")
+    plain, _ = run_fake({"a": Counter(), "b": Hold()}, [("a.y", "b.u")], plain_method, n, order=order)
+    np.testing.assert_array_equal(data.time_s, plain.time_s)
+    for ref, column in plain.columns.items():
+        np.testing.assert_array_equal(data.columns[ref], column, err_msg=ref)
+
+
+@pytest.mark.parametrize("method", ["jacobi-iterative", "gauss-seidel-iterative"])
+def test_a_multi_rate_component_under_iterative_coupling_is_a_sample_and_hold(method):
+    """s (step multiple 3) is due at k = 0, 3, 6 only: its state is saved and it steps
+    over 3h there, repeated from the saved state until its input settles at a's count
+    at the end of that base step (k + 1), then held: s.z = 1, 4, 7 over the rows after
+    each of its steps."""
+    hold = Hold()
+    data, factory = run_fake({"a": Counter(), "s": hold}, [("a.y", "s.u")], method, 9, multiples={"s": 3})
+    assert data.complete, data.error
+    assert [c[2] for c in factory.of("save_state", "s")] == [0.0, 3 * H, 6 * H]
+    assert sorted({(c[2], c[3]) for c in factory.of("do_step", "s")}) == [(0.0, 3 * H), (3 * H, 3 * H), (6 * H, 3 * H)]
+    assert hold.seen == [1.0, 4.0, 7.0]  # the kept (last) pass of each of its steps
+    assert list(data.columns["s.z"]) == [0.0, 1.0, 1.0, 1.0, 4.0, 4.0, 4.0, 7.0, 7.0, 7.0]
+    assert list(data.columns["a.y"]) == [float(k) for k in range(10)]  # a counted each base step once
+
+
+@pytest.mark.parametrize("method, order, seen", [
+    ("gauss-seidel", ["b", "a"], [0.0, 1.0, 2.0, 3.0]),
+    ("gauss-seidel", ["a", "b"], [1.0, 2.0, 3.0, 4.0]),
+    ("jacobi", ["a", "b"], [0.0, 1.0, 2.0, 3.0]),
+])
+def test_step_control_at_a_fixed_accepted_step_is_the_plain_run(method, order, seen):
+    """Step control held at the base step (min_step_s = max_step_s = h, a tolerance
+    every step meets) takes the plain method's steps: b sees what the plain order gives
+    it, and every recorded value is the plain run's, with master.step_s = h."""
+    n = 4
+    control = {"method": "energy", "tolerance": 1e9, "bonds": [["a.y", "b.z"]], "min_step_s": H, "max_step_s": H}
+    hold = Hold()
+    data, _ = run_fake({"a": Counter(), "b": hold}, [("a.y", "b.u")], method, n,
+                       scenario={"step_control": control}, order=order)
+    assert data.complete, data.error
+    assert hold.seen == seen
+    stats = data.coupling["step_control"]
+    assert (stats["steps_taken"], stats["steps_rejected"], stats["steps_forced_at_min_step"]) == (n, 0, 0)
+    assert list(data.columns["master.step_s"]) == [H] * (n + 1)
+    plain, _ = run_fake({"a": Counter(), "b": Hold()}, [("a.y", "b.u")], method, n, order=order)
+    np.testing.assert_array_equal(data.time_s, plain.time_s)
+    for ref, column in plain.columns.items():
+        np.testing.assert_array_equal(data.columns[ref], column, err_msg=ref)
 
 
 # ---------------------------------------------------------------------------------

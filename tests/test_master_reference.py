@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 
 import orchestrator
+from orchestrator.api import prepare
+from orchestrator.master import Master
 from orchestrator.scenario import builtin_scenarios
 
 from reference_loop import ReferenceComponent, run_reference
@@ -161,3 +163,49 @@ def test_multi_rate_controller_is_a_sample_and_hold(references, method, engine):
     assert half_swing > DISTINCT * np.max(np.abs(single_torque))
     assert np.max(np.abs(torque - single_torque)) >= half_swing
     assert relative_difference(torque, single_torque) > DISTINCT
+
+
+# ---------------------------------------------------------------------------------
+# iterative coupling and step control take the same pass (orchestrator.stepping)
+
+
+@pytest.mark.parametrize("method, order, multiple", [
+    ("gauss-seidel", ("vehicle", "controller"), 1), ("gauss-seidel", ("controller", "vehicle"), 1),
+    ("gauss-seidel", ("vehicle", "controller"), MULTIPLE), ("jacobi", ("vehicle", "controller"), 1),
+    ("jacobi", ("vehicle", "controller"), MULTIPLE)])
+def test_an_iterative_method_limited_to_one_pass_is_the_reference(references, method, order, multiple):
+    """jacobi-iterative and gauss-seidel-iterative stopped after their first pass (one
+    iteration: below the two a scenario may ask for, set on the checked system to
+    isolate the pass) step as the plain method does, in the stated order and with the
+    controller's sample-and-hold: the reference of that case to round-off."""
+    system = prepare(paper2_doc(f"{method}-iterative", list(order) if method == "gauss-seidel" else None, multiple))
+    system.scenario.max_iterations = 1
+    data = Master(system).run()
+    assert data.complete, data.error
+    assert data.engine == "python" and data.coupling["iteration"]["passes"] == N_STEPS
+    reference = references[(method, order, multiple)]
+    for col in COLUMNS:
+        assert relative_difference(data.columns[col], reference.columns[col]) <= ROUND_OFF, col
+
+
+@pytest.mark.parametrize("method, order", [
+    ("gauss-seidel", ("vehicle", "controller")), ("gauss-seidel", ("controller", "vehicle")),
+    ("jacobi", ("vehicle", "controller"))])
+def test_step_control_held_at_the_base_step_is_the_reference(references, method, order):
+    """Step control with min_step_s = max_step_s = the base step (the energy method
+    over the torque-speed bond, with a tolerance every step meets) accepts every step
+    at that size: it steps as the plain method does, the reference to round-off (its
+    communication points are sums of its steps, t + h, not k h: measured 2e-16 of each
+    column's largest value, against 1e-5 and more for the other order, DISTINCT)."""
+    doc = paper2_doc(method, list(order) if method == "gauss-seidel" else None, 1)
+    doc["algorithm"]["step_control"] = {"method": "energy", "tolerance": 1e9, "min_step_s": STEP_S,
+                                        "max_step_s": STEP_S,
+                                        "bonds": [["controller.torque_ref", "vehicle.omega_w"]]}
+    result = orchestrator.run(doc, engine="python", plots=False)
+    assert result.complete, result.error
+    stats = result.summary["coupling"]["step_control"]
+    assert (stats["steps_taken"], stats["steps_rejected"], stats["steps_forced_at_min_step"]) == (N_STEPS, 0, 0)
+    assert len(result.data) == N_STEPS + 1
+    reference = references[(method, order, 1)]
+    for col in COLUMNS:
+        assert relative_difference(result.data[col].to_numpy(), reference.columns[col]) <= ROUND_OFF, col

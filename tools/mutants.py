@@ -27,8 +27,8 @@ MUTANTS = [
     # -- scenario-level or reference tests alone (the FMU tests catch them too, below) --
     Mutant(
         "step-multiple-ignored-vs-reference", "orchestrator/master.py",
-        "StepEntry(multiple, multiple * sc.step_s,",
-        "StepEntry(1, sc.step_s,",
+        "StepEntry(multiple, set_inputs,",
+        "StepEntry(1, set_inputs,",
         ("tests/test_master_reference.py::test_multi_rate_controller_is_a_sample_and_hold",),
         "step_multiple ignored, caught by the hand-written fmpy reference loop (sample-and-hold)"),
     Mutant(
@@ -52,8 +52,8 @@ MUTANTS = [
     # -- the master: step multiple, Gauss-Seidel order, signal timing and interpolation --
     Mutant(
         "master-step-multiple-ignored", "orchestrator/master.py",
-        "StepEntry(multiple, multiple * sc.step_s,",
-        "StepEntry(1, sc.step_s,",
+        "StepEntry(multiple, set_inputs,",
+        "StepEntry(1, set_inputs,",
         ("tests/test_master_fake.py::test_a_component_with_step_multiple_3",
          "tests/test_engines.py::test_multi_rate_identical_on_both_engines"),
         "the master plans every component at the base step, ignoring step_multiple (both engines)"),
@@ -68,19 +68,17 @@ MUTANTS = [
         ("tests/test_engines.py::test_multi_rate_identical_on_both_engines",),
         "the native kernel (the default engine) advances every Jacobi component at every base step"),
     Mutant(
-        "python-jacobi-publishes-early", "orchestrator/master.py",
-        """        for m, h_m, set_inputs, do_step, _ in due:
-            set_inputs(t)
-            do_step(t, h_m if k + m <= n else (n - k) * h)
-        t_next = t0 + (k + 1) * h
-        for _, _, _, _, get_outputs in due:
-            get_outputs(t_next)
+        "python-jacobi-publishes-early", "orchestrator/stepping.py",
+        """    for m, set_inputs, do_step, _ in due:
+        set_inputs(t)
+        do_step(t, (m if k + m <= n else n - k) * h)
+    for _, _, _, get_outputs in due:
+        get_outputs(t_next)
 """,
-        """        t_next = t0 + (k + 1) * h
-        for m, h_m, set_inputs, do_step, get_outputs in due:
-            set_inputs(t)
-            do_step(t, h_m if k + m <= n else (n - k) * h)
-            get_outputs(t_next)
+        """    for m, set_inputs, do_step, get_outputs in due:
+        set_inputs(t)
+        do_step(t, (m if k + m <= n else n - k) * h)
+        get_outputs(t_next)
 """,
         ("tests/test_master_fake.py::test_which_value_each_component_sees",),
         "the Python Jacobi loop publishes each component's outputs as soon as it stepped (Gauss-Seidel in declaration order)"),
@@ -104,9 +102,9 @@ MUTANTS = [
         ("tests/test_orchestrator_units.py::test_step_table_holds_value_from_its_time",),
         "a step (zero-order hold) signal table is interpolated linearly"),
     Mutant(
-        "signal-python-one-step-late", "orchestrator/master.py",
+        "signal-python-one-step-late", "orchestrator/stepping.py",
         "buffer[slot] = function(t_next if position_slot is None else real[position_slot])",
-        "buffer[slot] = function(t_next - self.step_s if position_slot is None else real[position_slot])",
+        "buffer[slot] = function(t_next - run.step_s if position_slot is None else real[position_slot])",
         ("tests/test_engines.py::test_fmu_error_reported_alike_by_both_engines",),
         "the Python engine writes each time table's value one base step late"),
     Mutant(
@@ -121,6 +119,41 @@ MUTANTS = [
         "if (x <= xs[mid]) hi = mid;",
         ("tests/test_engines.py::test_shipped_scenario_identical_on_both_engines[paper2-jacobi]",),
         "the kernel's table search is bisect_left: a step table reaches a breakpoint's value one step late"),
+    # -- the shared Python stepping pass (orchestrator/stepping.py), each fault against the
+    # -- plain master's, the iterative coupling's and the step control's tests alone --
+    Mutant(
+        "stepping-pass-gauss-seidel-reversed-plain", "orchestrator/stepping.py",
+        "        for m, set_inputs, do_step, get_outputs in due:\n",
+        "        for m, set_inputs, do_step, get_outputs in reversed(due):\n",
+        ("tests/test_master_fake.py::test_gauss_seidel_follows_the_system_order",),
+        "the shared pass steps the Gauss-Seidel components in reverse order, caught by the plain master's tests"),
+    Mutant(
+        "stepping-pass-gauss-seidel-reversed-iterative", "orchestrator/stepping.py",
+        "        for m, set_inputs, do_step, get_outputs in due:\n",
+        "        for m, set_inputs, do_step, get_outputs in reversed(due):\n",
+        ("tests/test_master_fake.py::test_one_pass_of_an_iterative_method_is_the_plain_step",
+         "tests/test_master_reference.py::test_an_iterative_method_limited_to_one_pass_is_the_reference"),
+        "the shared pass steps the Gauss-Seidel components in reverse order, caught by the iterative coupling's tests"),
+    Mutant(
+        "stepping-pass-gauss-seidel-reversed-step-control", "orchestrator/stepping.py",
+        "        for m, set_inputs, do_step, get_outputs in due:\n",
+        "        for m, set_inputs, do_step, get_outputs in reversed(due):\n",
+        ("tests/test_master_fake.py::test_step_control_at_a_fixed_accepted_step_is_the_plain_run",
+         "tests/test_master_reference.py::test_step_control_held_at_the_base_step_is_the_reference"),
+        "the shared pass steps the Gauss-Seidel components in reverse order, caught by the step control's tests"),
+    Mutant(
+        "stepping-pass-step-multiple-ignored-plain", "orchestrator/stepping.py",
+        "multiples = [entry.multiple for entry in plan]",
+        "multiples = [1 for entry in plan]",
+        ("tests/test_master_fake.py::test_a_component_with_step_multiple_3",),
+        "the shared pass steps every component at every base step over one base step, caught by the plain master's tests"),
+    Mutant(
+        "stepping-pass-step-multiple-ignored-iterative", "orchestrator/stepping.py",
+        "multiples = [entry.multiple for entry in plan]",
+        "multiples = [1 for entry in plan]",
+        ("tests/test_master_fake.py::test_a_multi_rate_component_under_iterative_coupling_is_a_sample_and_hold",
+         "tests/test_master_reference.py::test_an_iterative_method_limited_to_one_pass_is_the_reference"),
+        "the shared pass steps every component at every base step over one base step, caught by the iterative coupling's tests"),
     # -- PowerSupply --------------------------------------------------------------------
     Mutant(
         "powersupply-r1-doubled", "fmus_src/PowerSupply/model.c",
