@@ -241,7 +241,8 @@ class Master:
         return Stepping(self.layout, self.buffers, plan, self.signals, sc.start_time_s, sc.step_s, n_steps, dec,
                         np.zeros(n_rows), recorded, extra_getters,
                         [signal_table(feed) for feed in self.system.signals], sc.method,
-                        gauss_seidel=base_method == "gauss-seidel", after_step=slopes.after_step if slopes is not None else None)
+                        gauss_seidel=base_method == "gauss-seidel",
+                        after_step=slopes.after_step if slopes is not None else None)
 
     def slope_tracker(self) -> SlopeTracker:
         """The slopes of the exchanged Real values for input extrapolation, with the

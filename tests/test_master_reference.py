@@ -196,7 +196,7 @@ def test_step_control_held_at_the_base_step_is_the_reference(references, method,
     over the torque-speed bond, with a tolerance every step meets) accepts every step
     at that size: it steps as the plain method does, the reference to round-off (its
     communication points are sums of its steps, t + h, not k h: measured 2e-16 of each
-    column's largest value, against 1e-5 and more for the other order, DISTINCT)."""
+    column's largest value, against 2.2e-7 and more for the reversed order)."""
     doc = paper2_doc(method, list(order) if method == "gauss-seidel" else None, 1)
     doc["algorithm"]["step_control"] = {"method": "energy", "tolerance": 1e9, "min_step_s": STEP_S,
                                         "max_step_s": STEP_S,

@@ -146,14 +146,14 @@ MUTANTS = [
         "multiples = [entry.multiple for entry in plan]",
         "multiples = [1 for entry in plan]",
         ("tests/test_master_fake.py::test_a_component_with_step_multiple_3",),
-        "the shared pass steps every component at every base step over one base step, caught by the plain master's tests"),
+        "the shared pass ignores step multiples (every component at every base step), caught by the plain tests"),
     Mutant(
         "stepping-pass-step-multiple-ignored-iterative", "orchestrator/stepping.py",
         "multiples = [entry.multiple for entry in plan]",
         "multiples = [1 for entry in plan]",
         ("tests/test_master_fake.py::test_a_multi_rate_component_under_iterative_coupling_is_a_sample_and_hold",
          "tests/test_master_reference.py::test_an_iterative_method_limited_to_one_pass_is_the_reference"),
-        "the shared pass steps every component at every base step over one base step, caught by the iterative coupling's tests"),
+        "the shared pass ignores step multiples (every component at every base step), caught by the iterative tests"),
     # -- PowerSupply --------------------------------------------------------------------
     Mutant(
         "powersupply-r1-doubled", "fmus_src/PowerSupply/model.c",
