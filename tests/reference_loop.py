@@ -1,6 +1,6 @@
 """A co-simulation master written out by hand for the tests: the FMUs driven directly
 through fmpy's FMU2Slave in one plain loop, independent of the orchestrator's exchange
-buffers, schedules and engines. It does what docs/design.md and orchestrator/master.py
+buffers, schedules and engines. It does what docs/design.md and orchestrator/stepping.py
 say the master does, in the most literal form:
 
 * parameters set after instantiation, then initialization mode with the connections

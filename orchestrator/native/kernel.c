@@ -1,4 +1,4 @@
-/* The stepping kernel: the macro-step loop of orchestrator.master (jacobi_steps, gauss_seidel_steps) in C.
+/* The stepping kernel: the stepping pass of orchestrator.stepping (advance, step_finisher) in C.
  *
  * It must give the Python engine's results bit for bit, so every floating-point
  * expression is the Python one in the same order (the build turns off contraction

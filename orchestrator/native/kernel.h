@@ -1,6 +1,6 @@
 /* The stepping kernel of the co-simulation master: runs a chunk of macro steps of a
- * plan built by the Python master (orchestrator/native/__init__.py), which mirrors
- * these structs with ctypes. Plain C, no Python API: loaded with ctypes.
+ * plan built by the Python master (orchestrator/native/plan.py), whose binding
+ * (orchestrator/native/binding.py) mirrors these structs with ctypes. Plain C, no Python API: loaded with ctypes.
  *
  * Everything the loop touches lives in memory owned by Python: the three exchange
  * buffers (Real as double, Integer and Boolean as int32), the value-reference and
