@@ -12,6 +12,7 @@ import logging
 import math
 import pickle
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -23,7 +24,7 @@ from orchestrator.master import Master
 from orchestrator.modeldesc import Variable
 from orchestrator.scenario import ComponentSpec, Scenario
 from orchestrator.snapshot import check_snapshot_fits, read_snapshot
-from orchestrator.stepping import StepEntry, python_steps, step_schedule
+from orchestrator.stepping import CHUNK_WALL_S, StepEntry, python_steps, run_in_chunks, step_schedule
 from orchestrator.system import Component, Connection, System
 
 H = 0.5
@@ -472,6 +473,29 @@ def test_another_engine_can_run_chunks_of_steps():
     assert chunks == [(0, 3), (3, 6), (6, 7)]
     for name in reference.columns:
         np.testing.assert_array_equal(data.columns[name], reference.columns[name])
+
+
+def test_chunks_last_chunk_wall_s_at_the_pace_of_the_chunk_before(monkeypatch):
+    """One chunker for every engine: the first chunk is sized by the system's estimate
+    (2^-10 s per step), every later one by the pace the engine just showed (2^-7 s per
+    step on a fake clock, binary fractions so the clock adds exactly), each to last
+    about CHUNK_WALL_S."""
+    clock = [0.0]
+    monkeypatch.setattr("orchestrator.stepping.time.perf_counter", lambda: clock[0])
+    chunks = []
+
+    def engine(stepping, k_begin, k_end):
+        chunks.append((k_begin, k_end))
+        clock[0] += (k_end - k_begin) * 2.0 ** -7
+        stepping.k_done = k_end
+
+    n = 1000
+    stepping = SimpleNamespace(n_steps=n, step_s=1e-3, start_s=0.0, k_done=0)
+    run_in_chunks(stepping, engine, n, expected_wall_s=n * 2.0 ** -10)
+    first, later = int(CHUNK_WALL_S / 2.0 ** -10), int(CHUNK_WALL_S / 2.0 ** -7)
+    assert chunks[0] == (0, first)
+    assert [b - a for a, b in chunks[1:-1]] == [later] * (len(chunks) - 2)
+    assert chunks[-1][1] == n and 0 < chunks[-1][1] - chunks[-1][0] <= later
 
 
 # ---------------------------------------------------------------------------------
