@@ -182,8 +182,8 @@ def step_finisher(run: Stepping, store: Callable[[float], None] | None = None) -
 def python_steps(run: Stepping, k_begin: int, k_end: int) -> None:
     """The Python engine of the plain methods: base steps k_begin .. k_end - 1, each
     advanced and finished."""
-    t0, h, n, schedule, finish, gauss_seidel = run.start_s, run.step_s, run.n_steps, run.due, run.finish_step, \
-        run.gauss_seidel
+    t0, h, n, schedule, finish = run.start_s, run.step_s, run.n_steps, run.due, run.finish_step
+    gauss_seidel = run.gauss_seidel
     period = len(schedule)
     for k in range(k_begin, k_end):
         t_next = t0 + (k + 1) * h
