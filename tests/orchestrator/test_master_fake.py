@@ -12,6 +12,7 @@ import logging
 import math
 import pickle
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -19,10 +20,11 @@ import pytest
 from orchestrator.adapters.blocks import check_status
 from orchestrator.errors import FMULoadError, ScenarioError, SimulationError
 from orchestrator.exchange import build_layout
-from orchestrator.master import Master, gauss_seidel_steps, step_schedule, StepEntry
+from orchestrator.master import Master
 from orchestrator.modeldesc import Variable
 from orchestrator.scenario import ComponentSpec, Scenario
 from orchestrator.snapshot import check_snapshot_fits, read_snapshot
+from orchestrator.stepping import CHUNK_WALL_S, StepEntry, python_steps, run_in_chunks, step_schedule
 from orchestrator.system import Component, Connection, System
 
 H = 0.5
@@ -267,9 +269,13 @@ def fake_system(models: dict, connections: list[tuple[str, str]], method: str, n
     return System(scenario, comps, conns, [], order or list(models), record)
 
 
-def run_fake(models, connections, method, n_steps, **kw):
+def run_fake(models, connections, method, n_steps, scenario: dict | None = None, **kw):
+    """Run the fake system; ``scenario``: Scenario fields to set on the checked system
+    (the iteration limit, a step control)."""
     factory = FakeFactory(models)
     system = fake_system(models, connections, method, n_steps, **kw)
+    for name, value in (scenario or {}).items():
+        setattr(system.scenario, name, value)
     data = Master(system, factory=factory).run()
     return data, factory
 
@@ -343,10 +349,11 @@ def test_the_last_multi_rate_step_ends_at_the_stop_time():
 
 
 def test_step_schedule():
-    entries = [StepEntry(m, m * H, None, None, None) for m in (1, 2, 3)]
+    entries = [StepEntry(m, None, None, None) for m in (1, 2, 3)]
     schedule = step_schedule(entries)
     assert len(schedule) == 6
-    assert [[e.multiple for e in due] for due in schedule] == [[1, 2, 3], [1], [1, 2], [1, 3], [1, 2], [1]]
+    assert [[m for m, _ in due] for due in schedule] == [[1, 2, 3], [1], [1, 2], [1, 3], [1, 2], [1]]
+    assert all(entry.multiple == m for due in schedule for m, entry in due)
 
 
 # ---------------------------------------------------------------------------------
@@ -450,14 +457,14 @@ def test_check_status_raises_only_for_discard_and_worse():
 
 
 def test_another_engine_can_run_chunks_of_steps():
-    """An engine that runs the Python Gauss-Seidel loop 3 steps at a time, called by
+    """An engine that runs the Python engine 3 steps at a time, called by
     the master for the whole run, gives the same result as the default."""
     chunks = []
 
     def engine(stepping, k_begin, k_end):
         for k in range(k_begin, k_end, 3):
             chunks.append((k, min(k + 3, k_end)))
-            gauss_seidel_steps(stepping, k, min(k + 3, k_end))
+            python_steps(stepping, k, min(k + 3, k_end))
 
     models = {"a": Counter(), "b": Hold()}
     system = fake_system(models, [("a.y", "b.u")], "gauss-seidel", 7)
@@ -466,6 +473,29 @@ def test_another_engine_can_run_chunks_of_steps():
     assert chunks == [(0, 3), (3, 6), (6, 7)]
     for name in reference.columns:
         np.testing.assert_array_equal(data.columns[name], reference.columns[name])
+
+
+def test_chunks_last_chunk_wall_s_at_the_pace_of_the_chunk_before(monkeypatch):
+    """One chunker for every engine: the first chunk is sized by the system's estimate
+    (2^-10 s per step), every later one by the pace the engine just showed (2^-7 s per
+    step on a fake clock, binary fractions so the clock adds exactly), each to last
+    about CHUNK_WALL_S."""
+    clock = [0.0]
+    monkeypatch.setattr("orchestrator.stepping.time.perf_counter", lambda: clock[0])
+    chunks = []
+
+    def engine(stepping, k_begin, k_end):
+        chunks.append((k_begin, k_end))
+        clock[0] += (k_end - k_begin) * 2.0 ** -7
+        stepping.k_done = k_end
+
+    n = 1000
+    stepping = SimpleNamespace(n_steps=n, step_s=1e-3, start_s=0.0, k_done=0)
+    run_in_chunks(stepping, engine, n, expected_wall_s=n * 2.0 ** -10)
+    first, later = int(CHUNK_WALL_S / 2.0 ** -10), int(CHUNK_WALL_S / 2.0 ** -7)
+    assert chunks[0] == (0, first)
+    assert [b - a for a, b in chunks[1:-1]] == [later] * (len(chunks) - 2)
+    assert chunks[-1][1] == n and 0 < chunks[-1][1] - chunks[-1][0] <= later
 
 
 # ---------------------------------------------------------------------------------
@@ -551,6 +581,74 @@ def test_an_iteration_limit_keeps_the_last_pass_and_counts_the_step(caplog):
 def test_iteration_is_refused_for_a_component_without_state():
     with pytest.raises(ScenarioError, match=r"component 'b' .*canGetAndSetFMUstate is false"):
         run_loop("gauss-seidel-iterative", 2, without_state=("b",))
+
+
+# the shared stepping pass under iterative coupling and step control: the same order
+# and the same sample-and-hold as the plain master (orchestrator.stepping)
+
+
+@pytest.mark.parametrize("method, order, seen", [
+    ("gauss-seidel-iterative", ["b", "a"], [0.0, 1.0, 2.0, 3.0]),  # b steps first: a's value from the step before
+    ("gauss-seidel-iterative", ["a", "b"], [1.0, 2.0, 3.0, 4.0]),  # a steps first: its value just produced
+    ("jacobi-iterative", ["a", "b"], [0.0, 1.0, 2.0, 3.0]),        # both from the values at t_k
+])
+def test_one_pass_of_an_iterative_method_is_the_plain_step(method, order, seen):
+    """Limited to one pass (no repetition), an iterative method is its plain method:
+    Counter a feeds Hold b, and b sees what the plain method's order gives it, every
+    recorded value the plain run's; the step still saved every state first."""
+    n, plain_method = 4, method.removesuffix("-iterative")
+    hold = Hold()
+    data, factory = run_fake({"a": Counter(), "b": hold}, [("a.y", "b.u")], method, n,
+                             scenario={"max_iterations": 1}, order=order)
+    assert data.complete, data.error
+    assert hold.seen == seen
+    assert data.coupling["iteration"]["passes"] == n and data.coupling["iteration"]["steps_not_converged"] == 0
+    assert len(factory.of("save_state", "a")) == n and not factory.of("restore_state")
+    plain, _ = run_fake({"a": Counter(), "b": Hold()}, [("a.y", "b.u")], plain_method, n, order=order)
+    np.testing.assert_array_equal(data.time_s, plain.time_s)
+    for ref, column in plain.columns.items():
+        np.testing.assert_array_equal(data.columns[ref], column, err_msg=ref)
+
+
+@pytest.mark.parametrize("method", ["jacobi-iterative", "gauss-seidel-iterative"])
+def test_a_multi_rate_component_under_iterative_coupling_is_a_sample_and_hold(method):
+    """s (step multiple 3) is due at k = 0, 3, 6 only: its state is saved and it steps
+    over 3h there, repeated from the saved state until its input settles at a's count
+    at the end of that base step (k + 1), then held: s.z = 1, 4, 7 over the rows after
+    each of its steps."""
+    hold = Hold()
+    data, factory = run_fake({"a": Counter(), "s": hold}, [("a.y", "s.u")], method, 9, multiples={"s": 3})
+    assert data.complete, data.error
+    assert [c[2] for c in factory.of("save_state", "s")] == [0.0, 3 * H, 6 * H]
+    assert sorted({(c[2], c[3]) for c in factory.of("do_step", "s")}) == [(0.0, 3 * H), (3 * H, 3 * H), (6 * H, 3 * H)]
+    assert hold.seen == [1.0, 4.0, 7.0]  # the kept (last) pass of each of its steps
+    assert list(data.columns["s.z"]) == [0.0, 1.0, 1.0, 1.0, 4.0, 4.0, 4.0, 7.0, 7.0, 7.0]
+    assert list(data.columns["a.y"]) == [float(k) for k in range(10)]  # a counted each base step once
+
+
+@pytest.mark.parametrize("method, order, seen", [
+    ("gauss-seidel", ["b", "a"], [0.0, 1.0, 2.0, 3.0]),
+    ("gauss-seidel", ["a", "b"], [1.0, 2.0, 3.0, 4.0]),
+    ("jacobi", ["a", "b"], [0.0, 1.0, 2.0, 3.0]),
+])
+def test_step_control_at_a_fixed_accepted_step_is_the_plain_run(method, order, seen):
+    """Step control held at the base step (min_step_s = max_step_s = h, a tolerance
+    every step meets) takes the plain method's steps: b sees what the plain order gives
+    it, and every recorded value is the plain run's, with master.step_s = h."""
+    n = 4
+    control = {"method": "energy", "tolerance": 1e9, "bonds": [["a.y", "b.z"]], "min_step_s": H, "max_step_s": H}
+    hold = Hold()
+    data, _ = run_fake({"a": Counter(), "b": hold}, [("a.y", "b.u")], method, n,
+                       scenario={"step_control": control}, order=order)
+    assert data.complete, data.error
+    assert hold.seen == seen
+    stats = data.coupling["step_control"]
+    assert (stats["steps_taken"], stats["steps_rejected"], stats["steps_forced_at_min_step"]) == (n, 0, 0)
+    assert list(data.columns["master.step_s"]) == [H] * (n + 1)
+    plain, _ = run_fake({"a": Counter(), "b": Hold()}, [("a.y", "b.u")], method, n, order=order)
+    np.testing.assert_array_equal(data.time_s, plain.time_s)
+    for ref, column in plain.columns.items():
+        np.testing.assert_array_equal(data.columns[ref], column, err_msg=ref)
 
 
 # ---------------------------------------------------------------------------------
