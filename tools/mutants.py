@@ -1,4 +1,4 @@
-"""The curated mutants of the mutation check (tools/mutation_check.py, issue 14).
+"""The curated mutants of the mutation check (tools/mutation_check.py).
 
 Each mutant is one plausible fault: an exact snippet of one file (it must occur
 exactly once, so a change to the code makes the list fail loudly instead of rotting)
