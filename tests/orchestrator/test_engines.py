@@ -58,7 +58,25 @@ def assert_identical(python: RunData, compiled: RunData) -> None:
         assert other.tobytes() == column.tobytes(), name
 
 
-# -- the shipped scenarios, both algorithms, in full ----------------------------------
+# -- the shipped scenarios, both algorithms: their opening seconds, and in full ------------
+
+#: Each shipped scenario's opening seconds hold what its kernel path has to agree on:
+#: the pre-charge and the contactor closing after about 1 s with the drive starting
+#: (paper1, realistic1), the dry-to-wet rail change at 10 s (paper2), the slip
+#: controller's dry-to-wet change at 5 s (realistic2). The full-length runs below are
+#: the slow tier.
+OPENING_S = {"paper1": 4.0, "paper2": 11.0, "realistic1": 4.0, "realistic2": 6.0}
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+@pytest.mark.parametrize("scenario", sorted(OPENING_S))
+def test_shipped_scenario_opening_identical_on_both_engines(scenario, algorithm):
+    stop = OPENING_S[scenario]
+    python, compiled = run_both(scenario, algorithm=algorithm, stop_time_s=stop)
+    assert python.complete, python.error
+    assert python.steps_done == prepare(scenario, stop_time_s=stop).scenario.n_steps
+    assert_identical(python, compiled)
+
 
 @pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
