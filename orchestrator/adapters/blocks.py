@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import ctypes
 import logging
-from ctypes import c_double, c_int, c_uint
+from ctypes import c_uint
 from dataclasses import dataclass
 from typing import Callable
 
@@ -13,9 +13,6 @@ import numpy as np
 
 from ..errors import SimulationError
 from .logger import STATUS_NAMES, FmuLogs
-
-#: ctypes element type of each exchange buffer kind (FMI 2.0 types).
-CTYPES = {"real": c_double, "integer": c_int, "boolean": c_int}
 
 
 class Block:
@@ -31,6 +28,22 @@ def buffer_view(buffer: np.ndarray, start: int, n: int, ctype):
     """ctypes array sharing memory with buffer[start:start+n]: an FMI get call into it
     writes straight into the exchange buffer."""
     return (ctype * max(1, n)).from_buffer(buffer, start * buffer.itemsize) if n else (ctype * 1)()
+
+
+def output_block(buffer: np.ndarray, start: int, vrs: list[int], ctype) -> Block:
+    """A block for values read from the FMU into buffer[start:start+n]. Where ``ctype``
+    is the buffer's element type its values array is that memory (:func:`buffer_view`)
+    and ``copy`` is None; otherwise (fmi3Boolean is a C bool, the buffer int32) it has
+    its own array, and ``copy`` is (buffer[start:start+n], numpy view of the array), to
+    copy after each get call."""
+    n = len(vrs)
+    if np.dtype(ctype) == buffer.dtype:
+        block = Block(vrs, buffer_view(buffer, start, n, ctype))
+        block.copy = None
+    else:
+        block = Block(vrs, (ctype * max(1, n))())
+        block.copy = (buffer[start:start + n], np.ctypeslib.as_array(block.values)[:n])
+    return block
 
 
 def input_block(vrs: list[int], slots: list[int], ctype) -> Block:

@@ -1,52 +1,27 @@
-"""FMI 2.0 Co-Simulation: the FMU advances itself with ``fmi2DoStep``."""
+"""FMI 2.0 Co-Simulation: the FMU advances itself with ``fmi2DoStep`` and takes the
+derivatives of its inputs (input extrapolation, :mod:`orchestrator.extrapolation`)."""
 from __future__ import annotations
 
-import time
-from ctypes import c_double, c_int, c_uint
+from ctypes import c_bool, c_double, c_int, c_uint
 from typing import Callable
 
 import numpy as np
 from fmpy import fmi2
 
-from ..modeldesc import EXCHANGEABLE_KINDS
-from .blocks import FmiCalls, function_address
+from .fmi import FmiCoSimulation
 from .fmi2 import Fmi2Instance
 
 
-class Fmi2CoSimulation(Fmi2Instance):
+class Fmi2CoSimulation(FmiCoSimulation, Fmi2Instance):
     """An FMI 2.0 Co-Simulation instance."""
 
     fmpy_class = fmi2.FMU2Slave
 
-    def fmi_calls(self) -> FmiCalls:
-        """The instance and its fmi2DoStep, fmi2Set/Get{Real,Integer,Boolean}."""
-        return FmiCalls(self.name, 2, self.c, function_address(self.f["fmi2DoStep"]),
-                        {kind: function_address(self._function(kind, "Set")) for kind in EXCHANGEABLE_KINDS},
-                        {kind: function_address(self._function(kind, "Get")) for kind in EXCHANGEABLE_KINDS},
-                        self.check)
-
-    def make_do_step(self, timing: list | None = None, rollback: bool = False) -> Callable[[float, float], None]:
-        """do_step(t, h): one ``fmi2DoStep`` from t over h (inputs already set);
-        with ``timing``, the time spent inside the FMU is added to ``timing[0]``.
-        ``rollback``: the master may set an earlier FMU state afterwards
-        (noSetFMUStatePriorToCurrentPoint = false)."""
-        c, check, do_step = self.c, self.check, self.f["fmi2DoStep"]
-        no_earlier_state = 0 if rollback else 1
-        if timing is None:
-            def step(t, h):
-                s = do_step(c, t, h, no_earlier_state)
-                if s:
-                    check(s, "fmi2DoStep", t)
-            return step
-        clock = time.perf_counter
-
-        def step_timed(t, h):
-            t0 = clock()
-            s = do_step(c, t, h, no_earlier_state)
-            timing[0] += clock() - t0
-            if s:
-                check(s, "fmi2DoStep", t)
-        return step_timed
+    def do_step_outputs(self) -> tuple[tuple, c_bool]:
+        """No arguments and a flag that stays false: fmi2DoStep has no output
+        arguments; an FMU that asks to terminate returns fmi2Discard, which
+        :meth:`check` reports."""
+        return (), c_bool(False)
 
     # -- input extrapolation (orchestrator.extrapolation) ----------------------------
     def can_interpolate_inputs(self) -> bool:
