@@ -4,7 +4,7 @@ A scenario is a JSON document (schema: ``orchestrator/schema/scenario.schema.jso
 naming the FMUs, their parameters, the connections between them, the signal sources
 the master feeds, the master algorithm and what to record. This module only reads the
 file and checks its structure; the checks that need the FMUs' model descriptions
-(unknown variables, causality, types, units) are in :mod:`orchestrator.system`.
+(unknown variables, causality, types, units) are in :mod:`orchestrator.checks`.
 
 Every problem is reported as a :class:`ScenarioError` naming the file, the JSON path
 (``$.components.motor_1.fmu``) and what is wrong, before anything runs.

@@ -23,6 +23,8 @@ PACKAGE = ROOT / "orchestrator"
 LAYERS = [
     ["errors", "fmus", "modeldesc", "version", "interruption"],  # leaves
     ["scenario", "results", "progress"],             # JSON -> Scenario; generic results
+    ["components"],                                  # one FMU read and checked drivable; connections, feeds
+    ["checks", "runsize", "ordering"],               # scenario vs FMUs; run size; stepping order
     ["system", "traction.", "listing"],              # build + check; railway KPIs and figures; listings
     ["exchange"],                                    # buffer layout of a built system
     ["signals", "ssp."],                             # signal tables; SSP reader and writer

@@ -32,7 +32,8 @@ instance is not stepped by plain FMI calls (Model Exchange: the master integrate
 :class:`~orchestrator.errors.FMULoadError` (the FMU cannot be loaded).
 
 Adapters: :class:`Fmi2CoSimulation`, :class:`Fmi2ModelExchange` (with the master's
-RK4), :class:`Fmi3CoSimulation`; :mod:`.logger` bridges FMU logging to Python logging.
+RK4), :class:`Fmi3CoSimulation`, each a thin version of one base parametrised by FMI
+version (:mod:`.fmi`); :mod:`.logger` bridges FMU logging to Python logging.
 """
 from __future__ import annotations
 
@@ -42,9 +43,9 @@ from typing import Callable, Protocol
 import fmpy
 import numpy as np
 
+from ..components import Component
 from ..errors import FMULoadError
 from ..exchange import ComponentLayout
-from ..system import Component
 from .blocks import FmiCalls
 from .fmi2_cs import Fmi2CoSimulation
 from .fmi2_me import Fmi2ModelExchange

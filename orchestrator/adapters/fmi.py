@@ -21,10 +21,10 @@ from typing import Callable
 
 import numpy as np
 
+from ..components import Component
 from ..errors import FMULoadError, SimulationError
 from ..exchange import ComponentLayout
 from ..modeldesc import EXCHANGEABLE_KINDS, Variable
-from ..system import Component
 from .blocks import Block, FmiCalls, check_status, function_address, input_block, output_block
 from .logger import FmuLogs
 from .state import FmuStateCalls, StateMethods
