@@ -105,11 +105,8 @@ class FmiInstance(StateMethods):
             self.set_value(var, value, t0)
 
     def set_value(self, var: Variable, value, t: float) -> None:
-        if var.kind == "string":
-            value = str(value).encode()
-        elif var.kind == "boolean":
-            value = bool(value)
-        values = (self.version.value_types[var.kind] * 1)(value)
+        c_value = str(value).encode() if var.kind == "string" else bool(value) if var.kind == "boolean" else value
+        values = (self.version.value_types[var.kind] * 1)(c_value)
         status = self._function(var.kind, "Set")(*self.version.value_arguments(self.c, (c_uint * 1)(var.vr), 1, values))
         check_status(self.name, self.logs, status, f"setting {var.name} = {value!r}", t, var.name)
 
