@@ -44,6 +44,19 @@ enum { REVERSAL_RUNNING = 0, REVERSAL_ZEROING = 1, REVERSAL_FIELD = 2 };
 #define EVENT_TOL_VOLTAGE 1e-5   /* V */
 #define EVENT_TOL_TORQUE 1e-6    /* N.m, at most half the deadband */
 #define PWM_LOOKAHEAD 1e-9       /* s: the gate is decided just after the event time */
+/* Strictly signed indicators (docs/design.md, decision 28): a rest point never sits on a
+ * switching point, so an importer's root finder never meets an indicator that stays 0
+ * (CVODE switches such a one off). A blocked armature starts conducting once v_drive
+ * exceeds CONDUCTION_ON_VOLTAGE (at standstill v_drive rests at exactly 0; 1 mV holds
+ * 0.9 mA in Table 1's Rq+R2 = 1.16 Ohm, 7 mA with Rq = 0.1128 Ohm, below 1 % of the
+ * default iv_rf); a conducting one blocks once i_a has passed CONDUCTION_OFF_CURRENT
+ * below zero (reset to 0 at the event), so right after a restart at i_a = 0 its
+ * indicator is +CONDUCTION_OFF_CURRENT.
+ * The torque request keeps a band of at least TORQUE_BAND_MIN, also with
+ * torque_deadband = 0, whose rest point torque_ref = 0 would otherwise be its root. */
+#define CONDUCTION_ON_VOLTAGE 1e-3  /* V */
+#define CONDUCTION_OFF_CURRENT 1e-7 /* A, below EVENT_TOL_CURRENT */
+#define TORQUE_BAND_MIN 2e-6        /* N.m, twice EVENT_TOL_TORQUE */
 
 static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 
@@ -310,13 +323,16 @@ void model_calculate(ModelData *m) {
     m->der_e_loss_field_converter = m->v_dc * i_dc_field - p_field;
 }
 
+/* Torque hysteresis of a reversal request: torque_deadband, at least TORQUE_BAND_MIN. */
+static double torque_band(const ModelData *m) { return fmax(m->torque_deadband, TORQUE_BAND_MIN); }
+
 /* One transition of the field-reversal sequence; returns 1 when something changed. */
 static int reversal_transition(ModelData *m) {
     ModelInternal *s = &m->in;
     /* Hysteresis in torque and time (docs/design.md, decision 22): the request must
      * pass torque_deadband to the other side and still be there reversal_delay later
      * (a time event) before the target direction flips. */
-    if (s->target_dir * m->torque_ref < -m->torque_deadband + fmin(EVENT_TOL_TORQUE, 0.5 * m->torque_deadband)) {
+    if (s->target_dir * m->torque_ref < -torque_band(m) + fmin(EVENT_TOL_TORQUE, 0.5 * torque_band(m))) {
         if (isnan(s->t_request)) {
             s->t_request = m->time; /* the request changed direction: wait */
             return 1;
@@ -419,22 +435,22 @@ void model_init(ModelData *m) {
     update_gate(m);
     schedule_time_events(m);
     model_calculate(m);
-    s->conducting = m->i_a > 0.0 || m->v_drive > 0.0;
+    s->conducting = m->i_a > 0.0 || m->v_drive > CONDUCTION_ON_VOLTAGE;
 }
 
 void model_event_indicators(const ModelData *m, double z[]) {
     const ModelInternal *s = &m->in;
     /* 0: torque request crossing to the other side of the deadband */
-    z[0] = s->target_dir * m->torque_ref + m->torque_deadband;
+    z[0] = s->target_dir * m->torque_ref + torque_band(m);
     /* 1: armature current down to the reversal threshold */
     z[1] = s->phase == REVERSAL_ZEROING ? m->i_a - m->iv_rf : 1.0;
     /* 2: reversed field current established */
     z[2] = s->phase == REVERSAL_FIELD ? s->field_dir * m->i_f - m->iv_rf : -1.0;
     /* 3: PWM carrier crossing the duty command */
     z[3] = m->pwm ? s->duty_held - carrier(m) : 1.0;
-    /* 4: armature current reaching zero (conducting), or the voltage able to drive
-     * it again (blocked) */
-    z[4] = s->conducting ? m->i_a : m->v_drive;
+    /* 4: armature current passing zero (conducting), or the voltage able to drive it
+     * again (blocked), each with its offset so that neither rests at 0 */
+    z[4] = s->conducting ? m->i_a + CONDUCTION_OFF_CURRENT : m->v_drive - CONDUCTION_ON_VOLTAGE;
 }
 
 /* Diode/GTO blocking of the armature current (after model_calculate). Returns true
@@ -455,10 +471,7 @@ static bool update_conduction(ModelData *m) {
                 reset = true;
             }
         }
-    } else if (!m->in.conducting &&
-               (m->v_drive > 0.0 || (m->z_prev[4] < 0.0 && m->v_drive > -EVENT_TOL_VOLTAGE))) {
-        /* (the tolerance only for a voltage that was below zero at the last step, so a
-         * voltage resting at exactly zero, e.g. at standstill, does not start a current) */
+    } else if (!m->in.conducting && m->v_drive > CONDUCTION_ON_VOLTAGE - EVENT_TOL_VOLTAGE) {
         m->in.conducting = 1;
     }
     return reset;

@@ -272,9 +272,11 @@ FMI2_Export fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean 
     if (!api_check_not_null(inst, "fmi2CompletedIntegratorStep", enterEventMode, "enterEventMode") ||
         !api_check_not_null(inst, "fmi2CompletedIntegratorStep", terminateSimulation, "terminateSimulation"))
         return fmi2Error;
-    *enterEventMode = fmi2False;
+    int enter = 0;
+    const Status status = core_completed_integrator_step(inst, &enter);
+    *enterEventMode = enter ? fmi2True : fmi2False;
     *terminateSimulation = fmi2False;
-    RETURN(core_completed_integrator_step(inst));
+    RETURN(status);
 }
 
 FMI2_Export fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {

@@ -404,9 +404,11 @@ FMI3_Export fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Bo
     if (!api_check_not_null(inst, "fmi3CompletedIntegratorStep", enterEventMode, "enterEventMode") ||
         !api_check_not_null(inst, "fmi3CompletedIntegratorStep", terminateSimulation, "terminateSimulation"))
         return fmi3Error;
-    *enterEventMode = false;
+    int enter = 0;
+    const Status status = core_completed_integrator_step(inst, &enter);
+    *enterEventMode = enter ? true : false;
     *terminateSimulation = false;
-    RETURN(core_completed_integrator_step(inst));
+    RETURN(status);
 }
 
 FMI3_Export fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {

@@ -542,9 +542,16 @@ Status core_get_nominals(Instance *inst, double x[], size_t nx) {
     return ST_OK;
 }
 
-Status core_completed_integrator_step(Instance *inst) {
+/* An accepted integrator step. An indicator whose sign differs from the last accepted
+ * point's although the importer's root finding stopped on no crossing was moved by an
+ * input set at a communication point: a root finder restarted there sees no sign change,
+ * so the FMU asks for event mode itself and the switch happens at this step
+ * (docs/design.md, decision 28). The reference is kept until that event. */
+Status core_completed_integrator_step(Instance *inst, int *enter_event_mode) {
+    double z[NZ > 0 ? NZ : 1];
     core_update(inst);
-    store_indicators(&inst->s.d);
+    *enter_event_mode = indicators_crossed(&inst->s.d, z);
+    if (!*enter_event_mode) accept_indicators(&inst->s.d, z);
     return values_finite(inst, STEP_REJECTED) ? ST_OK : ST_ERROR;
 }
 

@@ -91,7 +91,9 @@ Status core_get_states(Instance *inst, double x[], size_t nx);
 Status core_get_derivatives(Instance *inst, double dx[], size_t nx);
 Status core_get_event_indicators(Instance *inst, double z[], size_t nz);
 Status core_get_nominals(Instance *inst, double x[], size_t nx);
-Status core_completed_integrator_step(Instance *inst);
+/* *enter_event_mode: an event indicator changed sign since the last accepted point
+ * without the importer stopping for it (an input changed it, see instance.c). */
+Status core_completed_integrator_step(Instance *inst, int *enter_event_mode);
 
 /* FMU state: the layer allocates sizeof(Snapshot); these copy and serialize. */
 size_t core_serialized_size(void);
