@@ -50,6 +50,8 @@ class PlainMeSystem:
         self.h = sc.step_s
         self.n_sub = max(1, round(self.h / rk4_step_s))
         self.dt = self.h / self.n_sub
+        self.t_start = sc.start_time_s
+        self.steps_done = 0  # communication points passed: t = t_start + k*h, not a sum of steps
         self.t = sc.start_time_s
         self.names = list(system.order)
         self.dirs, self.fmus, self.ranges = [], {}, {}
@@ -209,8 +211,9 @@ class PlainMeSystem:
         for i in range(self.n_sub):
             ti = t0 + i * self.dt
             self._rk4(ti, self.dt)
-            self.t = t0 + (i + 1) * self.dt if i + 1 < self.n_sub else t0 + self.h
+            self.t = t0 + (i + 1) * self.dt if i + 1 < self.n_sub else self.t_start + (self.steps_done + 1) * self.h
             self._after_step()
+        self.steps_done += 1
 
     def run(self, stop_s: float, record: list[str]) -> dict[str, np.ndarray]:
         """Integrate to stop_s; the recorded variables at every communication point."""
@@ -354,12 +357,22 @@ RECORDED = ["vehicle.v", "supply.v_dc", "motor_1.i_a", "motor_2.i_a", "motor_1.c
 #: solver step, their error far below these), and events taken at the end of the RK4
 #: step in which they show instead of located inside it. Measured (paper1 0-20 s with
 #: 1 ms RK4 steps, realistic1 0-2 s with 0.2 ms): v 1.6e-6 / 2.7e-7 m/s, v_dc 4.6e-4 /
-#: 4.8e-3 V, i_a 0.139 / 0.015 A. The largest share is the conduction start, which the
-#: Co-Simulation FMU places at the start of its step (the input that causes it is set
-#: there) and the plain integrator at the end of its first RK4 step: paper1's current
-#: then rises 0.139 A in that 1 ms, and the DC link rings (L1-C, 225 rad/s) from the
-#: shifted current step. The bounds are about four times the larger measurement.
-AGREEMENT = {"vehicle.v": 1e-5, "supply.v_dc": 0.02, "motor_1.i_a": 0.5, "motor_2.i_a": 0.5}
+#: 4.8e-3 V, i_a 0.139 / 0.015 A (its bound: ONE_STEP_MARGIN below). The largest share
+#: is the conduction start, which the Co-Simulation FMU places at the start of its step
+#: (the input that causes it is set there) and the plain integrator at the end of its
+#: first RK4 step: paper1's current then rises 0.139 A in that 1 ms, and the DC link
+#: rings (L1-C, 225 rad/s) from the shifted current step. The bounds are four to six
+#: times the larger measurement.
+AGREEMENT = {"vehicle.v": 1e-5, "supply.v_dc": 0.02}
+#: An event taken one RK4 step later than located moves a current by at most its change
+#: over one step: the armature currents are held to this multiple of the Co-Simulation
+#: run's largest change over one communication step (measured 0.25 A in paper1, 0.66 A
+#: in realistic1, 6.8 A in the reversal test below, whose delayed restart costs 4.25 A).
+ONE_STEP_MARGIN = 1.5
+
+
+def _current_bound(cs_current: np.ndarray) -> float:
+    return ONE_STEP_MARGIN * float(np.max(np.abs(np.diff(cs_current))))
 
 #: (stop time [s], RK4 step [s]): paper1's stiffest eigenvalue, the wheel creep of the
 #: literal adhesion curve (tau 0.87 ms at standstill, VehicleDynamics solver_step), is
@@ -418,7 +431,65 @@ def test_plain_model_exchange_integrator_gets_the_cosimulation_run(scenario):
     times = cs.index.values
     at = np.searchsorted(me["time"], times - 1e-9)
     assert np.allclose(me["time"][at], times, atol=1e-9)
-    for ref, bound in AGREEMENT.items():
+    bounds = {**AGREEMENT, **{f"{m}.i_a": _current_bound(cs[f"{m}.i_a"].values) for m in ("motor_1", "motor_2")}}
+    for ref, bound in bounds.items():
         diff = np.abs(me[ref][at] - cs[ref].values)
         assert diff.max() <= bound, f"{scenario} {ref}: Model Exchange and Co-Simulation differ by {diff.max():.3g} " \
                                     f"at t={times[diff.argmax()]:.3f} s (bound {bound})"
+
+
+# ---- a field reversal asked for by an input ----------------------------------------------
+
+REVERSAL_STOP_S = 6.0
+
+
+def _reversal_scenario() -> dict:
+    """One MotorGroup at 50 rad/s on 750 V, asked for 300 N.m of traction, then braking
+    (-300 N.m, beyond the 150 N.m deadband: a field reversal after reversal_delay), then
+    traction again: each request change is an input step, each reversal brings the
+    armature current to zero, blocks it and starts it again (docs/design.md, decisions
+    18 and 22)."""
+    return {"name": "reversal_by_input", "start_time_s": 0.0, "stop_time_s": REVERSAL_STOP_S,
+            "components": {"motor_1": {"fmu": "MotorGroup", "parameters": {"i_f_start": ESTABLISHED_FIELD}}},
+            "connections": [],
+            "signals": {"torque": {"type": "time_table", "interpolation": "step", "time_s": [0, 0.5, 3.5],
+                                   "values": [300.0, -300.0, 300.0], "to": ["motor_1.torque_ref"]},
+                        "dc_link": {"type": "constant", "value": 750.0, "to": ["motor_1.v_dc"]},
+                        "speed": {"type": "constant", "value": 50.0, "to": ["motor_1.omega_m"]}},
+            "algorithm": {"method": "jacobi", "step_s": 1e-3},
+            "recording": {"variables": "outputs", "decimation": 1}}
+
+
+def _switches(times, values) -> list[tuple[float, float]]:
+    values = np.asarray(values, dtype=float)
+    at = np.flatnonzero(np.diff(values) != 0) + 1
+    return [(float(times[i]), float(values[i])) for i in at]
+
+
+@pytest.mark.slow
+def test_plain_integrator_follows_a_field_reversal_asked_for_by_an_input():
+    """The torque request crosses the deadband by an input step at a communication point,
+    which no root finder restarted there sees as a sign change: the reversal sequence
+    and the armature's blocking and restart must still follow, as in Co-Simulation
+    (before decision 28 the plain integrator never reversed the field)."""
+    doc = _reversal_scenario()
+    plain = PlainMeSystem(api.prepare(doc), doc["algorithm"]["step_s"])
+    try:
+        plain.initialize()
+        me = plain.run(REVERSAL_STOP_S, ["motor_1.i_a", "motor_1.conducting", "motor_1.reversal_phase"])
+    finally:
+        plain.close()
+    assert not plain.zero_indicators
+    cs = api.run(doc, plots=False).data
+    h = doc["algorithm"]["step_s"]
+    for ref in ("motor_1.reversal_phase", "motor_1.conducting"):
+        me_switches = _switches(me["time"], me[ref])
+        cs_switches = _switches(cs.index.values, cs[ref].values)
+        assert [v for _, v in me_switches] == [v for _, v in cs_switches], f"{ref}: {me_switches} vs {cs_switches}"
+        # an event shows at the end of the RK4 step in which it happens: at most one step later
+        for (t_me, _), (t_cs, _) in zip(me_switches, cs_switches):
+            assert t_cs - 1e-9 <= t_me <= t_cs + h + 1e-9, f"{ref}: switch at {t_me} s, Co-Simulation {t_cs} s"
+    phases = [v for _, v in _switches(cs.index.values, cs["motor_1.reversal_phase"].values)]
+    assert phases.count(2.0) == 2  # both reversals happened (braking, then back to traction)
+    diff = np.abs(me["motor_1.i_a"] - cs["motor_1.i_a"].values)
+    assert diff.max() <= _current_bound(cs["motor_1.i_a"].values), f"i_a differs by {diff.max():.3g} A"
