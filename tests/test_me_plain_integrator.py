@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import math
 import shutil
+from contextlib import contextmanager
 from ctypes import POINTER, c_double
 
 import fmpy
@@ -238,18 +239,20 @@ class PlainMeSystem:
 
 # ---- indicators at the standstill point, FMU by FMU ------------------------------------
 
-def _standstill_indicators(model_identifier: str, start: dict) -> np.ndarray:
-    """The event indicators of a Model Exchange instance at t = 0 after initialization
-    and the initial event iteration, inputs at their start values (all zero: at rest)."""
+@contextmanager
+def _me_instance(model_identifier: str, start: dict):
+    """(instance, model description) of one FMU in Model Exchange, in continuous-time
+    mode at t = 0 after initialization with the `start` values and the initial event
+    iteration; the other inputs at their start values (all zero: at rest)."""
     path = str(fmu_path(model_identifier))
     md = fmpy.read_model_description(path)
+    variables = {v.name: v for v in md.modelVariables}
     unzip = fmpy.extract(path)
     fmu = FMU2Model(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.modelExchange.modelIdentifier,
-                    instanceName="standstill")
+                    instanceName=model_identifier)
     try:
         fmu.instantiate()
         fmu.setupExperiment(startTime=0.0)
-        variables = {v.name: v for v in md.modelVariables}
         for name, value in start.items():
             v = variables[name]
             if v.type == "Real":
@@ -258,18 +261,23 @@ def _standstill_indicators(model_identifier: str, start: dict) -> np.ndarray:
                 fmu.setInteger([v.valueReference], [int(value)])
         fmu.enterInitializationMode()
         fmu.exitInitializationMode()
-        needed = True
-        while needed:
-            needed = fmu.newDiscreteStates()[0]
+        while fmu.newDiscreteStates()[0]:
+            pass
         fmu.enterContinuousTimeMode()
-        z = np.zeros(md.numberOfEventIndicators)
-        fmu.getEventIndicators(_double_pointer(z), len(z))
+        yield fmu, md
         fmu.terminate()
         fmu.freeInstance()
-        return z
     finally:
         fmu.freeLibrary()
         shutil.rmtree(unzip, ignore_errors=True)
+
+
+def _standstill_indicators(model_identifier: str, start: dict) -> np.ndarray:
+    """The event indicators at t = 0 of _me_instance."""
+    with _me_instance(model_identifier, start) as (fmu, md):
+        z = np.zeros(md.numberOfEventIndicators)
+        fmu.getEventIndicators(_double_pointer(z), len(z))
+    return z
 
 
 ESTABLISHED_FIELD = 22.78157  # A, uf/Rf of Table 1: the scenarios' i_f_start
@@ -304,29 +312,13 @@ def test_no_event_indicator_rests_at_zero(point):
     assert zero.size == 0, f"{point}: event indicators {zero.tolist()} are 0 at standstill"
 
 
-
 def test_an_input_that_moves_an_indicator_across_zero_asks_for_event_mode():
     """A blocked armature at standstill: torque_ref set in continuous-time mode makes
     v_drive positive at once, so no root finder restarted after the input sees a sign
     change; fmi2CompletedIntegratorStep asks for event mode, and the event starts the
     current (docs/design.md, decision 28). Without an input change it asks nothing."""
-    path = str(fmu_path("MotorGroup"))
-    md = fmpy.read_model_description(path)
-    variables = {v.name: v for v in md.modelVariables}
-    vr = {name: variables[name].valueReference for name in ("i_f_start", "torque_ref", "v_dc", "conducting")}
-    unzip = fmpy.extract(path)
-    fmu = FMU2Model(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.modelExchange.modelIdentifier,
-                    instanceName="input_event")
-    try:
-        fmu.instantiate()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.setReal([vr["i_f_start"]], [ESTABLISHED_FIELD])
-        fmu.setReal([vr["v_dc"]], [750.0])
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
-        while fmu.newDiscreteStates()[0]:
-            pass
-        fmu.enterContinuousTimeMode()
+    with _me_instance("MotorGroup", {"i_f_start": ESTABLISHED_FIELD, "v_dc": 750.0}) as (fmu, md):
+        vr = {v.name: v.valueReference for v in md.modelVariables}
         assert fmu.getBoolean([vr["conducting"]]) == [False]
         fmu.setTime(1e-3)
         assert fmu.completedIntegratorStep() == (False, False)  # nothing moved
@@ -340,11 +332,6 @@ def test_an_input_that_moves_an_indicator_across_zero_asks_for_event_mode():
         fmu.enterContinuousTimeMode()
         fmu.setTime(3e-3)
         assert fmu.completedIntegratorStep() == (False, False)  # handled: no second request
-        fmu.terminate()
-        fmu.freeInstance()
-    finally:
-        fmu.freeLibrary()
-        shutil.rmtree(unzip, ignore_errors=True)
 
 
 # ---- whole scenarios in Model Exchange -------------------------------------------------
