@@ -406,7 +406,7 @@ FMI3_Export fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Bo
         return fmi3Error;
     int enter = 0;
     const Status status = core_completed_integrator_step(inst, &enter);
-    *enterEventMode = enter ? true : false;
+    *enterEventMode = enter != 0;
     *terminateSimulation = false;
     RETURN(status);
 }
