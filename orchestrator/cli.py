@@ -44,7 +44,7 @@ def _cmd_fmus(args: argparse.Namespace) -> int:
         for p in copied:
             print(p)
     else:
-        for m in args.model or fmus.MODEL_IDENTIFIERS:
+        for m in args.model or fmus.ALL_IDENTIFIERS:
             print(f"{m}\t{fmus.fmu_path(m, args.fmi_version)}")
     return EXIT_OK
 
@@ -232,7 +232,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--copy", metavar="DIR", help="copy the .fmu files into DIR")
     f.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                    help="FMI version of the archives (default 2)")
-    f.add_argument("model", nargs="*", help="model identifiers (default: all)")
+    f.add_argument("model", nargs="*", help="model identifiers (default: all, SignalSource included)")
     f.set_defaults(func=_cmd_fmus)
     return p
 

@@ -75,11 +75,12 @@ def fmu_paths(fmi_version: int = 2) -> dict[str, Path]:
 def copy_fmus(dest: str | os.PathLike, models: list[str] | None = None,
               fmi_version: int = 2) -> list[Path]:
     """Copy built-in FMUs into ``dest`` (created if needed); returns the new paths.
-    Default: the four contract FMUs; name ``"SignalSource"`` to copy it too."""
+    Default: every FMU the package builds (the four contract FMUs and the utility
+    ``SignalSource``, which an exported SSP references)."""
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     out = []
-    for m in models or MODEL_IDENTIFIERS:
+    for m in models or ALL_IDENTIFIERS:
         src = fmu_path(m, fmi_version)
         target = dest / src.name
         shutil.copy2(src, target)

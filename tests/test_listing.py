@@ -139,3 +139,32 @@ def test_an_unknown_name_is_a_clear_error(capsys, monkeypatch):
     assert "Traceback" not in err
     assert main(["list", str(Path("missing.json"))]) == 2
     assert "missing.json" in capsys.readouterr().err
+
+
+# ---- python -m orchestrator fmus [--copy DIR]: without names, every FMU the package built --
+
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_fmus_without_names_covers_every_built_fmu(capsys, tmp_path, fmi_version):
+    """The help says "default: all": every archive in the package's FMU folder (the
+    four contract FMUs and SignalSource, which exported SSPs reference), printed and
+    copied byte for byte."""
+    folder = fmus.fmu_dir() if fmi_version == 2 else fmus.fmu_dir() / "fmi3"
+    built = {p.stem: p for p in folder.glob("*.fmu")}
+    assert "SignalSource" in built and len(built) == 5, sorted(built)
+
+    assert main(["fmus", "--fmi-version", str(fmi_version)]) == 0
+    printed = dict(line.split("\t") for line in capsys.readouterr().out.splitlines())
+    assert {m: Path(p) for m, p in printed.items()} == built
+
+    dest = tmp_path / f"fmi{fmi_version}"
+    assert main(["fmus", "--copy", str(dest), "--fmi-version", str(fmi_version)]) == 0
+    copied = capsys.readouterr().out.split()
+    assert sorted(Path(p).name for p in copied) == sorted(p.name for p in built.values())
+    for p in built.values():
+        assert (dest / p.name).read_bytes() == p.read_bytes(), p.name
+
+
+def test_fmus_with_names_gives_only_those(capsys, tmp_path):
+    assert main(["fmus", "--copy", str(tmp_path), "SignalSource"]) == 0
+    capsys.readouterr()
+    assert [p.name for p in tmp_path.iterdir()] == ["SignalSource.fmu"]

@@ -13,7 +13,7 @@ import pytest
 from fmpy import read_model_description
 
 import orchestrator
-from orchestrator.fmus import MODEL_IDENTIFIERS, FMUNotFoundError
+from orchestrator.fmus import ALL_IDENTIFIERS, MODEL_IDENTIFIERS, FMUNotFoundError
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -46,13 +46,13 @@ def test_cli_copies_fmus_into_a_folder(tmp_path):
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     copied = sorted(p.name for p in dest.iterdir())
-    assert copied == sorted(f"{m}.fmu" for m in MODEL_IDENTIFIERS)
-    for m in MODEL_IDENTIFIERS:
+    assert copied == sorted(f"{m}.fmu" for m in ALL_IDENTIFIERS)
+    for m in ALL_IDENTIFIERS:
         assert (dest / f"{m}.fmu").read_bytes() == orchestrator.fmu_path(m).read_bytes()
     # and the listing form prints every path
     r = subprocess.run([sys.executable, "-m", "orchestrator", "fmus"], capture_output=True,
                        text=True, timeout=60)
-    assert r.returncode == 0 and all(m in r.stdout for m in MODEL_IDENTIFIERS)
+    assert r.returncode == 0 and all(m in r.stdout for m in ALL_IDENTIFIERS)
 
 
 def test_cli_fmus_unknown_model_fails(tmp_path):
