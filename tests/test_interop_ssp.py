@@ -5,6 +5,8 @@ paper2 and paper1 are exported as System Structure Packages and run
     [error]/[fatal] fails the test),
 (b) in fmpy's SSP support (fmpy.ssp.simulation.simulate_ssp, also a separate process),
 (c) back in this orchestrator (``run X.ssp``),
+(d) in ecos through ecospy (a separate process, with the package's one parameter
+    set named in init, as ecos requires),
 and compared with the orchestrator's run of the JSON scenario at the same
 communication step, 1 ms. libcosim's fixed-step algorithm and fmpy's loop are
 Jacobi schemes (all components step from the values of the previous communication
@@ -40,9 +42,9 @@ from lxml import etree
 from orchestrator import fmus, run
 from orchestrator.scenario import ScenarioError, builtin_scenarios
 from orchestrator.api import export_ssp
-from orchestrator.ssp import NS, SspError, load_ssp, schema_errors
+from orchestrator.ssp import NS, PARAMETER_SET, SspError, load_ssp, schema_errors
 
-from interop_agreement import LIBCOSIM_VARIABLES, fmpy_ssp_comparison, libcosim_comparison
+from interop_agreement import LIBCOSIM_VARIABLES, ecos_comparison, fmpy_ssp_comparison, libcosim_comparison
 from interop_agreement import largest_difference as _diff, run_tool as _tool
 
 REPO = Path(__file__).resolve().parents[1]
@@ -161,6 +163,100 @@ def test_paper2_package_structure(paper2_ssp):
     assert {"m/s", "rad/s", "N.m"} <= units
     (rad,) = root.iterfind("ssd:Units/ssc:Unit[@name='rad/s']/ssc:BaseUnit", NS)
     assert (rad.get("s"), rad.get("rad")) == ("-1", "1")
+
+
+# ---- what the importers' sources require of the SSD ----------------------------------------
+# OMSimulator (src/OMSimulatorLib, C++, pugixml: element names are matched with their
+# prefixes, literally) is not installed here; its rules are checked on the SSD itself.
+
+def _pugi(el) -> str:
+    """An element's name as pugixml sees it: prefix:localname, as written."""
+    return f"{el.prefix}:{etree.QName(el).localname}" if el.prefix else etree.QName(el).localname
+
+
+def _children(el) -> list[str]:
+    return [_pugi(c) for c in el if isinstance(c.tag, str)]
+
+
+@pytest.fixture(scope="module", params=sorted(builtin_scenarios()))
+def shipped_ssp(request, out) -> tuple[str, Path]:
+    if request.param != "paper2":
+        _need_motorgroup()
+    return request.param, export_ssp(request.param, out / f"{request.param}-shipped.ssp")
+
+
+def test_exported_ssd_meets_omsimulators_importer(shipped_ssp):
+    """Each rule of OMSimulator's SSP import (command line and oms_importFile), from
+    its source, on every shipped scenario's package."""
+    name, ssp = shipped_ssp
+    root = _ssd(ssp)
+    step = load_ssp(ssp)["algorithm"]["step_s"]
+    # Model::importFromSnapshot: the root holds ssd:System, ssd:Units,
+    # ssd:Enumerations and ssd:DefaultExperiment only ("wrong xml schema detected")
+    assert set(_children(root)) <= {"ssd:System", "ssd:Units", "ssd:Enumerations", "ssd:DefaultExperiment"}
+    (system,) = root.iterfind("ssd:System", NS)
+    # Model::getSystemType: the type comes from the FIRST ssc:Annotation of the
+    # system's ssd:Annotations, of type org.openmodelica, through
+    # oms:Annotations/oms:SimulationInformation; getSystemTypeHelper makes an
+    # oms:FixedStepMaster a co-simulation system (else no type: "[NewSystem]
+    # internal error", "Unable to add System")
+    (anns,) = [c for c in system if _pugi(c) == "ssd:Annotations"]
+    first = next(c for c in anns if _pugi(c) == "ssc:Annotation")
+    assert first.get("type") == "org.openmodelica"
+    (oms,) = [c for c in first if _pugi(c) == "oms:Annotations"]
+    (info,) = [c for c in oms if _pugi(c) == "oms:SimulationInformation"]
+    (master,) = [c for c in info if _pugi(c) == "oms:FixedStepMaster"]
+    # SystemWC::importFromSSD_SimulationInformation: description is the solver name
+    # (setSolverMethod knows "oms-ma", the fixed-step master), stepSize the step
+    assert master.get("description") == "oms-ma" and float(master.get("stepSize")) == step
+    # System::importFromSnapshot: ssd:Elements holds ssd:Component and ssd:System only
+    (elements,) = [c for c in system if _pugi(c) == "ssd:Elements"]
+    assert set(_children(elements)) == {"ssd:Component"}
+    for comp in elements:
+        # ComponentFMUCS::NewComponent (and ComponentFMU3CS): a component holds
+        # ssd:Connectors, ssd:ElementGeometry and ssd:ParameterBindings only; anything
+        # else is "Wrong xml schema detected. Unexpected tag" (ssd:Annotations too)
+        assert set(_children(comp)) <= {"ssd:Connectors", "ssd:ElementGeometry", "ssd:ParameterBindings"}, \
+            (comp.get("name"), _children(comp))
+        assert comp.get("type") in ("application/x-fmu-sharedlibrary", None)
+        for conn in comp.iterfind("ssd:Connectors/ssd:Connector", NS):
+            # Connector::NewConnector: these kinds, and a Real/Integer/Boolean/
+            # Enumeration type element (no String connectors)
+            assert conn.get("kind") in ("input", "output", "parameter", "calculatedParameter")
+            assert _children(conn)[0] in ("ssc:Real", "ssc:Integer", "ssc:Boolean", "ssc:Enumeration")
+        for pb in comp.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+            # Values::importFromSnapshot: an inline binding is read from
+            # ssd:ParameterValues/ssv:ParameterSet/ssv:Parameters
+            assert _children(pb) == ["ssd:ParameterValues"]
+            (ps,) = pb
+            assert _children(ps) == ["ssv:ParameterSet"] and _children(ps[0]) == ["ssv:Parameters"]
+
+
+def test_exported_ssd_meets_ecos_and_libcosim_importers(shipped_ssp):
+    """ecos (src/ecos/ssp/ssp.cpp) and libcosim (src/cosim/ssp/ssp_parser.cpp) match
+    prefixed names literally too; what each reads, on every shipped scenario."""
+    name, ssp = shipped_ssp
+    root = _ssd(ssp)
+    # ecos parse_elements: the parameter sets of all components are gathered by their
+    # name, and init(parameter_set=NAME) applies that one set only: one name for all
+    sets = list(root.iterfind(".//ssv:ParameterSet", NS))
+    assert sets and {ps.get("name") for ps in sets} == {PARAMETER_SET}
+    assert all(p.prefix == "ssv" for ps in sets for p in ps.iter() if isinstance(p.tag, str))
+    # ecos parse_component: any com.opensimulationplatform annotation of a component
+    # sets its step size hint from osp:StepSizeHint (0 when absent); a shipped
+    # scenario is single-rate, so its components have no annotation at all
+    assert not list(root.iterfind("ssd:System/ssd:Elements/ssd:Component/ssd:Annotations", NS))
+    # libcosim ssp_parser: the step of its fixed-step algorithm from the default
+    # experiment's com.opensimulationplatform annotation
+    (fs,) = root.iterfind("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']/"
+                          "osp:Algorithm/osp:FixedStepAlgorithm", NS)
+    assert float(fs.get("baseStepSize")) == load_ssp(ssp)["algorithm"]["step_s"]
+    # ecos parse_connection: every connection's ends are connectors of their components
+    comps = {c.get("name"): {k.get("name") for k in c.iterfind("ssd:Connectors/ssd:Connector", NS)}
+             for c in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NS)}
+    for c in root.iterfind("ssd:System/ssd:Connections/ssd:Connection", NS):
+        assert c.get("startConnector") in comps[c.get("startElement")]
+        assert c.get("endConnector") in comps[c.get("endElement")]
 
 
 def _signal_scenario() -> dict:

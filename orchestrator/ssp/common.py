@@ -15,12 +15,21 @@ NS = {
     "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
     "ssb": "http://ssp-standard.org/SSP1/SystemStructureSignalDictionary",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
     "tc": "https://traction-cosim.org/SSP/annotations",
 }
-#: annotation types (SSP: reverse domain names)
+#: annotation types (SSP 1.0, ssc:Annotation/@type: reverse domain names; an importer
+#: skips the types it does not know)
 OSP_ANNOTATION = "com.opensimulationplatform"
+OMS_ANNOTATION = "org.openmodelica"
 TC_ANNOTATION = "org.traction-cosim"
 SSD_NAME = "SystemStructure.ssd"
+#: the name of every exported inline ssv:ParameterSet. SSP 1.0 gives the name no
+#: meaning across components; ecos gathers all sets of one name into one named set
+#: and applies only the set named in init(parameter_set=...), so one common name makes
+#: ecos apply all bindings at once (the name of ecos's and sspgen's own examples);
+#: libcosim applies each component's first set whatever its name.
+PARAMETER_SET = "initialValues"
 
 #: the SignalSource utility FMU (fmus_src/SignalSource)
 SIGNAL_SOURCE = "SignalSource"

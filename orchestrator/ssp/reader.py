@@ -153,6 +153,19 @@ def _annotation(el, typ: str, tag: str):
     return None
 
 
+def _our_component_info(comp_el, scen, tag: str, key: str):
+    """Our annotation's entry for one component: ``tag`` (tc:Component, tc:Signals)
+    with ``key`` = the component's name inside the system's tc:Scenario, where the
+    writer puts it (OMSimulator refuses component annotations), or else in the
+    component's own annotations (packages written before that)."""
+    name = comp_el.get("name")
+    if scen is not None:
+        for el in scen.findall(tag, NS):
+            if el.get(key) == name:
+                return el
+    return _annotation(comp_el, TC_ANNOTATION, tag)
+
+
 def _float_attr(el, attr: str, file: str) -> float | None:
     text = el.get(attr)
     if text is None:
@@ -179,7 +192,7 @@ def _round_half_away(y: float) -> int:
 
 
 def _as_signals(comp: _Comp, connections: list[tuple[str, str, str, str, Any]], file: str,
-                taken: set[str]) -> tuple[dict, set[int]] | None:
+                taken: set[str], scen) -> tuple[dict, set[int]] | None:
     """The scenario signals equivalent to a SignalSource component, or None when the
     component cannot be written as the orchestrator's signals (it then stays an FMU).
     Returns ({signal name: signal}, indices of the connections it replaces)."""
@@ -193,7 +206,7 @@ def _as_signals(comp: _Comp, connections: list[tuple[str, str, str, str, Any]], 
         return int(s) if v.kind == "integer" else float(s)
 
     names = {}
-    ann = _annotation(comp.el, TC_ANNOTATION, "tc:Signals")
+    ann = _our_component_info(comp.el, scen, "tc:Signals", "component")
     if ann is not None:
         for s in ann.findall("tc:Signal", NS):
             names[int(s.get("channel", "0"))] = s
@@ -386,7 +399,7 @@ def _read_experiment(root, file: str) -> tuple[float, float, float, Any]:
     return start, stop, step, master
 
 
-def _component_entry(comp: _Comp, step: float, file: str) -> dict[str, Any]:
+def _component_entry(comp: _Comp, step: float, file: str, scen) -> dict[str, Any]:
     """The scenario's entry for an FMU component."""
     entry: dict[str, Any] = {"fmu": str(comp.fmu)}
     if comp.el.get("description"):
@@ -397,7 +410,7 @@ def _component_entry(comp: _Comp, step: float, file: str) -> dict[str, Any]:
         entry["parameters"] = params
     if starts:
         entry["start_values"] = starts
-    tc = _annotation(comp.el, TC_ANNOTATION, "tc:Component")
+    tc = _our_component_info(comp.el, scen, "tc:Component", "name")
     hint = _annotation(comp.el, OSP_ANNOTATION, "osp:StepSizeHint")
     if tc is not None:
         if tc.get("stepMultiple") and tc.get("stepMultiple") != "1":
@@ -467,13 +480,13 @@ def _document(root, z, file: str, unpacked: Path, signal_sources: str, path: Pat
     taken = set(comps)
     for name, comp in comps.items():
         if comp.signal_source and signal_sources == "native":
-            conv = _as_signals(comp, connections, file, taken)
+            conv = _as_signals(comp, connections, file, taken, scen)
             if conv is not None:
                 sigs, used = conv
                 signals.update(sigs)
                 dropped |= used
                 continue
-        doc["components"][name] = _component_entry(comp, step, file)
+        doc["components"][name] = _component_entry(comp, step, file, scen)
     doc["connections"] = [f"{a}.{ac} -> {b}.{bc}" for i, (a, ac, b, bc, _) in enumerate(connections) if i not in dropped]
     if signals:
         doc["signals"] = signals

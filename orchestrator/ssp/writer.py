@@ -5,11 +5,19 @@ Structure Package (SSP 1.0), a zip archive with
   (``source="resources/<FMU file>"``), its inputs and outputs as connectors with
   their types and units (``ssc:Real unit="V"``), its bound parameters as connectors of
   kind ``parameter``, the connections, and an inline ``ssv:ParameterSet`` per
-  component with the scenario's parameters and start values; the units used
-  (``ssd:Units``); the ``ssd:DefaultExperiment`` (start, stop) carrying the step size
-  as an OSP annotation (``osp:FixedStepAlgorithm baseStepSize``, read by libcosim)
-  and as an annotation of ours (``org.traction-cosim``), which also carries what SSP
-  has no element for (master algorithm, recording, plots, signal names);
+  component with the scenario's parameters and start values, every set under the one
+  name :data:`~orchestrator.ssp.common.PARAMETER_SET`; the units used (``ssd:Units``);
+  the ``ssd:DefaultExperiment`` (start, stop);
+* the tool settings as annotations, each where its importer reads it (SSP 1.0,
+  ``ssc:Annotation``: "the type of the annotation, in reverse domain name notation";
+  a tool processes the types it knows and ignores the others): the step size for
+  libcosim (``osp:FixedStepAlgorithm baseStepSize`` in the default experiment's
+  annotations) and for OMSimulator (``oms:FixedStepMaster`` in the system's first
+  annotation); ours (``org.traction-cosim``, on the system and the default
+  experiment) carries what SSP has no element for (master algorithm, recording,
+  plots, signal names, each component's step multiple and interface). Components
+  carry no annotation of ours: OMSimulator refuses any child of ``ssd:Component``
+  but connectors, geometry and parameter bindings (see :func:`_component_element`);
 * ``resources/``: the FMUs, one copy per distinct FMU file;
 * the scenario's signal sources as ``SignalSource`` components (the utility FMU,
   6 channels of up to 32 breakpoints each: constants become 1-point tables), its
@@ -34,8 +42,8 @@ from .. import fmus
 from ..errors import ScenarioError
 from ..scenario import Scenario
 from ..system import Component, SignalFeed, System
-from .common import (FMI_TO_SSC, NS, OSP_ANNOTATION, SIGNAL_SOURCE, SS_CHANNELS, SS_MAX_BREAKPOINTS,
-                     SSD_NAME, TC_ANNOTATION, qname, schema_errors, unique_name)
+from .common import (FMI_TO_SSC, NS, OMS_ANNOTATION, OSP_ANNOTATION, PARAMETER_SET, SIGNAL_SOURCE, SS_CHANNELS,
+                     SS_MAX_BREAKPOINTS, SSD_NAME, TC_ANNOTATION, qname, schema_errors, unique_name)
 
 
 def _num(x: float) -> str:
@@ -118,14 +126,16 @@ def _connector(parent, name: str, kind: str, vkind: str, unit: str | None, descr
         el.set("unit", unit)
 
 
-def _parameter_set(parent, set_name: str, params: list[tuple[str, str, Any, str | None]]) -> None:
-    """ssd:ParameterBindings with one inline ssv:ParameterSet of (name, type, value, unit)."""
+def _parameter_set(parent, params: list[tuple[str, str, Any, str | None]]) -> None:
+    """ssd:ParameterBindings with one inline ssv:ParameterSet of (name, type, value, unit),
+    named PARAMETER_SET (ssv:ParameterSet/@name is required by SSP 1.0 and has no
+    meaning across components; ecos applies the sets of one name together)."""
     if not params:
         return
     pbs = etree.SubElement(parent, qname("ssd", "ParameterBindings"))
     pb = etree.SubElement(pbs, qname("ssd", "ParameterBinding"))
     pv = etree.SubElement(pb, qname("ssd", "ParameterValues"))
-    ps = etree.SubElement(pv, qname("ssv", "ParameterSet"), version="1.0", name=set_name)
+    ps = etree.SubElement(pv, qname("ssv", "ParameterSet"), version="1.0", name=PARAMETER_SET)
     plist = etree.SubElement(ps, qname("ssv", "Parameters"))
     for name, typ, value, unit in params:
         p = etree.SubElement(plist, qname("ssv", "Parameter"), name=name)
@@ -142,8 +152,20 @@ def _parameter_set(parent, set_name: str, params: list[tuple[str, str, Any, str 
 
 
 def _component_element(elements, system: System, comp: Component, resources: dict[str, str],
-                       unconnected_inputs: bool, used_units: set[str]) -> None:
-    """One FMU component: connectors, parameter set, step-multiple annotations."""
+                       unconnected_inputs: bool, used_units: set[str]) -> etree._Element:
+    """One FMU component: connectors, parameter set, and an OSP step-size hint when it
+    steps on a multiple of the base step. Returns our annotation's tc:Component (step
+    multiple, interface, solver step), which goes into the system's annotation.
+
+    The hint is the one annotation a component may get: libcosim and ecos read a step
+    size hint only from the component's own ``ssd:Annotations`` (libcosim
+    ssp_parser.cpp, ecos ssp.cpp parse_component), while OMSimulator's importer
+    refuses every child of ``ssd:Component`` but ``ssd:Connectors``,
+    ``ssd:ElementGeometry`` and ``ssd:ParameterBindings`` ("Unexpected tag",
+    ComponentFMUCS::NewComponent and ComponentFMU3CS::NewComponent), although SSP 1.0
+    allows ``ssd:Annotations`` there. A scenario on one step (every shipped one)
+    therefore loads in all three; a multirate one keeps its rates in libcosim and
+    ecos, and OMSimulator (which steps all components alike) cannot read it."""
     spec, sc = comp.spec, system.scenario
     el = etree.SubElement(elements, qname("ssd", "Component"), name=comp.name,
                           type="application/x-fmu-sharedlibrary", source=resources[str(spec.fmu_path)])
@@ -164,19 +186,22 @@ def _component_element(elements, system: System, comp: Component, resources: dic
             _connector(conns, v.name, "parameter", v.kind, v.unit)
     params = [(v.name, FMI_TO_SSC[v.kind], value, v.unit if v.kind == "real" else None)
               for v, value in comp.settings]
-    _parameter_set(el, f"{comp.name} parameters and start values", params)
-    tc = etree.Element(qname("tc", "Component"), stepMultiple=str(spec.step_multiple), interface=spec.interface)
+    _parameter_set(el, params)
+    if spec.step_multiple > 1:
+        _annotations(el, [(OSP_ANNOTATION, etree.Element(qname("osp", "StepSizeHint"),
+                                                         value=_num(spec.step_multiple * sc.step_s)))])
+    tc = etree.Element(qname("tc", "Component"), name=comp.name, stepMultiple=str(spec.step_multiple),
+                       interface=spec.interface)
     if spec.solver_step_s is not None:
         tc.set("solverStep", _num(spec.solver_step_s))
-    anns = [(TC_ANNOTATION, tc)]
-    if spec.step_multiple > 1:
-        anns.insert(0, (OSP_ANNOTATION, etree.Element(qname("osp", "StepSizeHint"),
-                                                      value=_num(spec.step_multiple * sc.step_s))))
-    _annotations(el, anns)
+    return tc
 
 
-def _signal_source_element(elements, inst: _SourceInstance, source: str, file, used_units: set[str]) -> None:
-    """One SignalSource component carrying up to 6 of the scenario's signals."""
+def _signal_source_element(elements, inst: _SourceInstance, source: str, file,
+                           used_units: set[str]) -> etree._Element:
+    """One SignalSource component carrying up to 6 of the scenario's signals. Returns
+    our annotation's tc:Signals (the signals' names and kinds), which goes into the
+    system's annotation (no component annotations: see :func:`_component_element`)."""
     el = etree.SubElement(elements, qname("ssd", "Component"), name=inst.name,
                           type="application/x-fmu-sharedlibrary", source=source,
                           description="the scenario's signal sources (SignalSource tables)")
@@ -185,7 +210,7 @@ def _signal_source_element(elements, inst: _SourceInstance, source: str, file, u
         _connector(conns, "x", "input", "real", "m", "position along the track")
         used_units.add("m")
     params: list = []
-    tcs = etree.Element(qname("tc", "Signals"))
+    tcs = etree.Element(qname("tc", "Signals"), component=inst.name)
     for ch in inst.channels:
         feed, c = ch.signal, ch.channel
         spec = feed.spec
@@ -210,8 +235,8 @@ def _signal_source_element(elements, inst: _SourceInstance, source: str, file, u
             s.set("boolean", "true")
     for pname, typ, _, _ in params:
         _connector(conns, pname, "parameter", typ.lower(), None)
-    _parameter_set(el, f"{inst.name} tables", params)
-    _annotations(el, [(TC_ANNOTATION, tcs)])
+    _parameter_set(el, params)
+    return tcs
 
 
 def _channel_output(ch: _Channel) -> str:
@@ -262,6 +287,24 @@ def _units(root, system: System, used_units: set[str]) -> None:
             bu.set("offset", _num(base.offset))
 
 
+def _omsimulator_settings(step_s: float) -> etree._Element:
+    """OMSimulator's fixed-step co-simulation master at the scenario's step:
+    ``oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster``. Its SSP importer
+    (Model::getSystemType, src/OMSimulatorLib/Model.cpp) takes a system's type from
+    the *first* ``ssc:Annotation`` of the system's ``ssd:Annotations`` only, when that
+    is of type ``org.openmodelica`` and holds ``oms:SimulationInformation``; an
+    ``oms:FixedStepMaster`` there makes the system weakly coupled (co-simulation);
+    without it the type is none and loading fails ("[NewSystem] internal error",
+    "Unable to add System"). SystemWC::importFromSSD_SimulationInformation then reads
+    the master's name from ``description`` ("oms-ma", its fixed-step master) and the
+    step from ``stepSize``. Its parser matches the prefixed names literally (pugixml),
+    so the prefix ``oms`` is part of the requirement."""
+    oms = etree.Element(qname("oms", "Annotations"))
+    info = etree.SubElement(oms, qname("oms", "SimulationInformation"))
+    etree.SubElement(info, qname("oms", "FixedStepMaster"), description="oms-ma", stepSize=_num(step_s))
+    return oms
+
+
 def _experiment(root, sc: Scenario) -> None:
     de = etree.SubElement(root, qname("ssd", "DefaultExperiment"), startTime=_num(sc.start_time_s),
                           stopTime=_num(sc.stop_time_s))
@@ -282,7 +325,8 @@ def build_ssd(system: System, resources: dict[str, str], signal_fmu: Path | None
     it)."""
     sc = system.scenario
     file = sc.path
-    root = etree.Element(qname("ssd", "SystemStructureDescription"), nsmap={k: NS[k] for k in ("ssd", "ssc", "ssv", "osp", "tc")},
+    root = etree.Element(qname("ssd", "SystemStructureDescription"),
+                         nsmap={k: NS[k] for k in ("ssd", "ssc", "ssv", "osp", "oms", "tc")},
                          name=sc.name, version="1.0", generationTool="traction-cosim orchestrator.ssp")
     if sc.description:
         root.set("description", sc.description)
@@ -294,17 +338,19 @@ def build_ssd(system: System, resources: dict[str, str], signal_fmu: Path | None
     sources = _signal_instances(system, set(system.components)) if system.signals else []
     if sources and signal_fmu is None:
         raise ScenarioError(file, "$.signals", "the SignalSource FMU is needed to export signals but is not built")
-    for comp in system.components.values():
-        _component_element(elements, system, comp, resources, unconnected_inputs, used_units)
-    for inst in sources:
-        _signal_source_element(elements, inst, resources[str(signal_fmu)], file, used_units)
+    ours = [_component_element(elements, system, comp, resources, unconnected_inputs, used_units)
+            for comp in system.components.values()]
+    ours += [_signal_source_element(elements, inst, resources[str(signal_fmu)], file, used_units)
+             for inst in sources]
     _connections(sysel, system, sources)
     rec = sc.record if sc.record == "outputs" else " ".join(str(v) for v in sc.record)
     tcs = etree.Element(qname("tc", "Scenario"), method=sc.method, stepSize=_num(sc.step_s),
                         initIterations=str(sc.init_iterations), decimation=str(sc.decimation), record=rec)
     if sc.plots is not None:
         tcs.set("plots", " ".join(str(p) for p in sc.plots))
-    _annotations(sysel, [(TC_ANNOTATION, tcs)])
+    tcs.extend(ours)
+    # OMSimulator's first (it reads no other: _omsimulator_settings)
+    _annotations(sysel, [(OMS_ANNOTATION, _omsimulator_settings(sc.step_s)), (TC_ANNOTATION, tcs)])
     _units(root, system, used_units)
     _experiment(root, sc)
     return root, sources
