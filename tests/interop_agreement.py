@@ -110,6 +110,42 @@ def libcosim_comparison(name: str) -> LibcosimComparison:
     return LibcosimComparison(ssp, res, log, reference, largest_difference(res, reference, names), against_json)
 
 
+# ---- ecos on each shipped scenario's exported SSP ------------------------------------------
+
+@dataclass(frozen=True)
+class EcosComparison:
+    ssp: Path
+    result: dict | None  # ssp_runners' ecos result, None if the run failed
+    log: str
+    reference: object    # the orchestrator's Jacobi run ecos is compared with
+    agreement: dict[str, float]  # largest |ecos - reference| per variable
+
+
+@functools.cache
+def ecos_comparison(name: str) -> EcosComparison:
+    """The exported package of a shipped scenario run in ecos (ecospy) as it is, with
+    the package's one parameter set named in init, against our Jacobi run at the same
+    step (ecos's fixed-step algorithm steps every instance from the previous
+    communication point's values: a Jacobi scheme). realistic1's reference is our
+    Jacobi run of the same package, as for libcosim (libcosim_comparison)."""
+    from orchestrator import run
+    from orchestrator.api import export_ssp
+    from orchestrator.ssp import PARAMETER_SET, load_ssp
+
+    ssp = export_ssp(name, work_folder() / f"{name}-ecos.ssp")
+    names = LIBCOSIM_VARIABLES[name]
+    if name == "realistic1":
+        reference = run(load_ssp(ssp, signal_sources="fmu"), algorithm="jacobi", step_s=STEP, plots=False).data
+    else:
+        reference = run(name, algorithm="jacobi", step_s=STEP, plots=False).data
+    stop = float(reference.index.values[-1])
+    res, log = run_tool("ecos", {"ssp": str(ssp), "step_s": STEP, "stop_s": stop, "observe": names,
+                                 "parameter_set": PARAMETER_SET, "sample_every": 5 if name == "paper2" else 20})
+    if res is None:
+        return EcosComparison(ssp, None, log, reference, {})
+    return EcosComparison(ssp, res, log, reference, largest_difference(res, reference, names))
+
+
 # ---- fmpy's simulate_ssp on paper2 -----------------------------------------------------
 
 @dataclass(frozen=True)

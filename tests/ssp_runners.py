@@ -4,13 +4,19 @@ library cannot take pytest down). Used by tests/test_interop_ssp.py:
     python tests/ssp_runners.py libcosim '{"ssp": ..., "step_s": ..., "stop_s": ...,
         "sample_every": N, "observe": ["vehicle.v", ...]}'
     python tests/ssp_runners.py fmpy '{"ssp": ..., "step_s": ..., "stop_s": ..., "bindings": true}'
+    python tests/ssp_runners.py ecos '{"ssp": ..., "step_s": ..., "stop_s": ..., "parameter_set": NAME,
+        "sample_every": N, "observe": [...]}'
+    python tests/ssp_runners.py ecos-fmu '{"fmu": ..., "step_s": ..., "steps": N, "observe": [...]}'
 
 Prints one JSON line on stdout: {"time": [...], "values": {"vehicle.v": [...]}, ...};
 libcosim's log goes to stderr.
 """
 from __future__ import annotations
 
+import ctypes
+import importlib.metadata
 import json
+import os
 import sys
 import time
 
@@ -69,7 +75,89 @@ def run_fmpy(a: dict) -> dict:
             "wall_s": time.perf_counter() - wall0}
 
 
+def load_ecospy():
+    """Import ecospy. Its libecosc.so needs oneTBB's libtbb.so.12, which the ``tbb``
+    wheel installs outside site-packages (into the environment's ``lib/``, a data
+    file of the wheel) where the dynamic loader does not look: the library is found
+    through the wheel's own file list and loaded with RTLD_GLOBAL first, so the
+    loader resolves libecosc's dependency to it (no LD_LIBRARY_PATH, which a running
+    process cannot change for itself)."""
+    try:
+        dist = importlib.metadata.distribution("tbb")
+    except importlib.metadata.PackageNotFoundError:
+        raise RuntimeError("ecospy needs the 'tbb' wheel (pip install tbb)") from None
+    lib = next((f for f in dist.files or [] if f.name == "libtbb.so.12"), None)
+    if lib is None:
+        raise RuntimeError(f"the tbb {dist.version} wheel has no libtbb.so.12")
+    ctypes.CDLL(str(dist.locate_file(lib)), mode=ctypes.RTLD_GLOBAL)
+    import ecospy
+    return ecospy
+
+
+def _ecos_value(sim, identifier: str) -> float:
+    comp, var = identifier.split(".", 1)
+    key = f"{comp}::{var}"  # ecos's variable identifier
+    try:
+        return sim.get_real(key)
+    except Exception:
+        return float(sim.get_integer(key))
+
+
+def run_ecos(a: dict) -> dict:
+    """The package as it is, in ecos's fixed-step master; the one named parameter set
+    applied (ecos applies only the set named in init)."""
+    ecospy = load_ecospy()
+    ecospy.EcosLib.set_log_level("warn")
+    wall0 = time.perf_counter()
+    n_steps = int(round(a["stop_s"] / a["step_s"]))
+    every = a.get("sample_every", 1)
+    times, values = [], {o: [] for o in a["observe"]}
+    with ecospy.EcosSimulation(ssp_path=a["ssp"], step_size=a["step_s"]) as sim:
+        sim.init(parameter_set=a.get("parameter_set"))
+        start = {o: _ecos_value(sim, o) for o in a["observe"]}
+        done = 0
+        while done < n_steps:
+            k = min(every, n_steps - done)
+            sim.step(k)
+            done += k
+            times.append(done * a["step_s"])
+            for o in a["observe"]:
+                values[o].append(_ecos_value(sim, o))
+        t_end = sim.get_time()
+        sim.terminate()
+    return {"ok": True, "steps": done, "time": times, "values": values, "start": start, "ecos_time": t_end,
+            "wall_s": time.perf_counter() - wall0}
+
+
+def run_ecos_fmu(a: dict) -> dict:
+    """One FMU alone in ecos, printing a marker line when each phase has ended (the
+    model added: ecos has read its model description; the simulation made: its
+    instance exists; initialized); C's stdout buffer is flushed before each marker,
+    so the FMI loader's messages fall in the phase that printed them."""
+    ecospy = load_ecospy()
+    libc = ctypes.CDLL(None)
+
+    def mark(text: str) -> None:
+        sys.stdout.flush()
+        libc.fflush(None)
+        os.write(1, f"--- {text}\n".encode())
+
+    values = {}
+    with ecospy.EcosSimulationStructure() as ss:
+        ss.add_model("fmu", a["fmu"])
+        mark("model added")
+        with ecospy.EcosSimulation(structure=ss, step_size=a["step_s"]) as sim:
+            mark("simulation made")
+            sim.init()
+            mark("initialized")
+            sim.step(a["steps"])
+            values = {o: _ecos_value(sim, f"fmu.{o}") for o in a["observe"]}
+            t_end = sim.get_time()
+            sim.terminate()
+    return {"ok": True, "ecos_time": t_end, "values": values}
+
+
 if __name__ == "__main__":
     tool, args = sys.argv[1], json.loads(sys.argv[2])
-    out = {"libcosim": run_libcosim, "fmpy": run_fmpy}[tool](args)
+    out = {"libcosim": run_libcosim, "fmpy": run_fmpy, "ecos": run_ecos, "ecos-fmu": run_ecos_fmu}[tool](args)
     print(json.dumps(out))

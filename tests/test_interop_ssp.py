@@ -29,6 +29,7 @@ Where a tool lacks a feature, the test asserts the tool's own error or log text
 from __future__ import annotations
 
 import copy
+import ctypes
 import json
 import subprocess
 import sys
@@ -507,28 +508,120 @@ def test_shipped_scenario_in_libcosim_as_exported(name, out):
     assert all(d[k] < tol for k, tol in tolerances.items()), d
     if name == "realistic2":
         until, bounds = REALISTIC2_EARLY
-        keep = sum(t < until for t in res["time"])
-        early = _diff({"time": res["time"][:keep], "values": {k: v[:keep] for k, v in res["values"].items()}},
-                      reference, list(bounds))
+        early = _diff(_until(res, until), reference, list(bounds))
         assert all(early[k] < tol for k, tol in bounds.items()), early
     if name == "paper2":
-        early = _diff({"time": [t for t in res["time"] if t < 9.5],
-                       "values": {k: v[:sum(t < 9.5 for t in res["time"])] for k, v in res["values"].items()}},
-                      reference, PAPER2_VARS)
+        early = _diff(_until(res, 9.5), reference, PAPER2_VARS)
         assert max(early.values()) < 1e-9, early
+    _check_shipped_physics(name, res["values"])
+
+
+def _until(res: dict, t_end: float) -> dict:
+    """A tool's result cut to its samples before t_end."""
+    keep = sum(t < t_end for t in res["time"])
+    return {"time": res["time"][:keep], "values": {k: v[:keep] for k, v in res["values"].items()}}
+
+
+def _check_shipped_physics(name: str, values: dict) -> None:
+    """What a foreign master's run of a shipped scenario must show whatever its
+    coupling: the scenario's own initial conditions and the speeds its description
+    states (so a package run with default parameters fails)."""
+    if name == "paper2":
         # the paper's run from V(0) = 10.5 m/s, not from rest: dry, wet, low windows
         # all reached (omega_w leaves 50 rad/s) and V(30 s) about 34 m/s
-        assert res["values"]["vehicle.v"][0] > 10.0
-        assert res["values"]["vehicle.omega_w"][-1] > 100
-        assert 30.0 < res["values"]["vehicle.v"][-1] < 38.0
+        assert values["vehicle.v"][0] > 10.0
+        assert values["vehicle.omega_w"][-1] > 100
+        assert 30.0 < values["vehicle.v"][-1] < 38.0
     else:
         # the field established from the start (i_f = uf/Rf, Table 1: 267 V / 11.72 Ohm;
         # realistic2 too: at its 1.5 m/s start the full field is within the voltage margin)
-        assert res["values"]["motor_1.i_f"][0] == pytest.approx(267.0 / 11.72, abs=1e-3)
+        assert values["motor_1.i_f"][0] == pytest.approx(267.0 / 11.72, abs=1e-3)
         # the paper's top speed about 8.3 m/s; realistic1 20 m/s; realistic2 6.5 m/s when
         # the rail turns low at 10 s (its scenario description)
         top_speed = 6.0 if name == "realistic2" else 8.0
-        assert max(res["values"]["vehicle.v"]) > top_speed
+        assert max(values["vehicle.v"]) > top_speed
+
+
+# ---- (d) ecos --------------------------------------------------------------------------------
+
+# Per shipped scenario, the largest |ecos - orchestrator's Jacobi run| allowed (the
+# variables are libcosim's). ecos's fixed-step algorithm is a Jacobi scheme like
+# libcosim's; its time is a running sum of the step, so it differs from ours (k * h)
+# in the last bits, which only matters where a run is sensitive to it. Measured at
+# 1 ms (interop_agreement.ecos_comparison, printed): paper2 identical to 6e-14 until
+# 9.5 s (ECOS_PAPER2_EARLY), over the 30 s 4.3e-10 m/s, 2.1e-3 rad/s (at the adhesion
+# peak, as for libcosim), 2.1e-5 in slip; paper1 2.0e-10 m/s, 2.8e-8 V, 1.5e-7 A,
+# 1.5e-9 A; realistic1 (against our Jacobi run of the same package, as for libcosim)
+# 4.3e-10 m/s, 2.2e-7 V, 1.2e-6 A, 2.9e-9 A; realistic2 1.6e-15 m/s, 6.8e-13 V,
+# 7.1e-13 A, 0 A over its 20 s (no limit-cycle phase shift as with libcosim's rounded
+# times). Bounds: about 10 times that (1e-12 A where the measured was 0).
+ECOS_TOLERANCES = {
+    "paper2": {"vehicle.v": 5e-9, "vehicle.omega_w": 2e-2, "vehicle.slip": 2e-4},
+    "paper1": {"vehicle.v": 2e-9, "supply.v_dc": 3e-7, "motor_1.i_a": 1.5e-6, "motor_1.i_f": 1.5e-8},
+    "realistic1": {"vehicle.v": 5e-9, "supply.v_dc": 2e-6, "motor_1.i_a": 1.2e-5, "motor_1.i_f": 3e-8},
+    "realistic2": {"vehicle.v": 2e-14, "supply.v_dc": 7e-12, "motor_1.i_a": 7e-12, "motor_1.i_f": 1e-12},
+}
+#: paper2 before the wet-rail window's adhesion peak: (until [s], bound on every variable)
+ECOS_PAPER2_EARLY = (9.5, 1e-12)
+
+
+def test_every_shipped_scenario_has_an_ecos_check():
+    assert set(ECOS_TOLERANCES) == set(builtin_scenarios())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(ECOS_TOLERANCES))
+def test_shipped_scenario_in_ecos_as_exported(name):
+    """The exported package of each shipped scenario, run in ecos as it is (no value
+    set through its API; the package's one parameter set named in init, the only way
+    ecos applies bindings), gives the orchestrator's Jacobi results."""
+    if name != "paper2":
+        _need_motorgroup()
+    measured = ecos_comparison(name)
+    res, reference = measured.result, measured.reference
+    assert res is not None, f"ecos run failed: {measured.log[-3000:]}"
+    stop = float(reference.index.values[-1])
+    assert res["ok"] and res["steps"] == int(round(stop / STEP))
+    assert res["ecos_time"] == pytest.approx(stop, abs=1e-9)
+    # ecos warns of each binding it cannot apply ("No variable named ...")
+    assert "no variable named" not in measured.log.lower(), measured.log[-3000:]
+    d = measured.agreement
+    assert all(d[k] < tol for k, tol in ECOS_TOLERANCES[name].items()), d
+    if name == "paper2":
+        until, bound = ECOS_PAPER2_EARLY
+        early = _diff(_until(res, until), reference, PAPER2_VARS)
+        assert max(early.values()) < bound, early
+    # the bindings were applied: the initial conditions at t = 0, after init
+    if name == "paper2":
+        assert res["start"]["vehicle.v"] == 10.5 and res["start"]["vehicle.omega_w"] == 50.0
+    else:
+        assert res["start"]["motor_1.i_f"] == pytest.approx(267.0 / 11.72, abs=1e-3)
+    _check_shipped_physics(name, res["values"])
+
+
+def test_ecos_fmi3_version_message_is_its_loaders_own(tmp_path):
+    """ecos prints 'Function "fmi3GetVersion" is not provided by this FMU' for every
+    FMI 3.0 FMU, ours too, although the binary exports it. The cause is ecos's: its
+    create_fmi3_model_description (src/fmilibcpp/fmi3/fmi3_model_description.cpp)
+    calls fmi3_getVersion while it reads the model description, but fmi4c, the FMI
+    library ecos builds in (Ecos-platform/fmi4c at the commit ecos pins), opens the
+    binary and binds its functions only when it instantiates (loadFunctionsFmi3 in
+    fmi3_instantiateCoSimulation); until then each function is a placeholder that
+    prints this line. ecos then takes the version as "3.0" and runs the FMU."""
+    fmu = fmus.fmu_path("VehicleDynamics", 3)
+    res, log = _tool("ecos-fmu", {"fmu": str(fmu), "step_s": STEP, "steps": 100, "observe": ["v"]})
+    assert res is not None, log[-3000:]
+    message = 'Function "fmi3GetVersion" is not provided by this FMU'
+    reading, instantiating = log.split("--- model added")
+    assert message in reading  # printed while only the model description is read
+    assert "not provided" not in instantiating  # nothing missing once the binary is bound
+    assert res["ecos_time"] == pytest.approx(0.1, abs=1e-12)
+    # and the binary exports fmi3GetVersion, which answers the FMI version
+    with zipfile.ZipFile(fmu) as z:
+        z.extract("binaries/x86_64-linux/VehicleDynamics.so", tmp_path)
+    lib = ctypes.CDLL(str(tmp_path / "binaries/x86_64-linux/VehicleDynamics.so"))
+    lib.fmi3GetVersion.restype = ctypes.c_char_p
+    assert lib.fmi3GetVersion() == b"3.0"
 
 
 # ---- (b) fmpy's SSP support --------------------------------------------------------------
