@@ -7,20 +7,39 @@ horizon, at base communication steps of 1e-3 s and 1e-4 s, stepped by
 * ``python``      our master's reference Python loop,
 * ``libcosim``    libcosim (libcosimpy) on the SSP of the scenario (orchestrator.export_ssp;
                   its signals become a SignalSource FMU, so libcosim steps six FMUs),
+* ``ecos``        ecos (ecospy) on the same SSP, its one parameter set applied in init,
 * ``container``   the fmucontainer (fmu-manipulation-toolbox) of the same FMUs, its
                   internal step the exchange step, stepped by fmpy.simulate_fmu at that step,
 * ``doStep``      the time inside the FMUs' doStep alone (from a timed native run), so
                   that ``native - doStep`` is our master's own overhead per macro step.
 
 Each measurement runs in a fresh process and times the stepping only (not loading or
-initialization: for libcosim and ours the loop itself; for fmpy's simulate_fmu the
+initialization: for libcosim, ecos and ours the loop itself; for fmpy's simulate_fmu the
 difference between the horizon and a 20-step run), on two clocks: the process's CPU
 time (all its threads), which a machine shared with other work disturbs least, and the
 wall time. Contenders alternate, each repeated ``--repeat`` times; the tables show the
 median.
 
+The whole-process table adds, for each contender with a command that runs the whole
+job, the CPU time of that whole process (its own and its threads', from the kernel's
+accounting of the waited-for child: start, imports, checks, loading, initialization,
+stepping, writing the results) next to its stepping loop's:
+
+* ``native``, ``python``: ``python -m orchestrator run paper1 --algorithm jacobi --step S
+  --stop T --no-plots -q --engine E`` (results.csv and summary.json written);
+* ``ecos``: a Python process that loads the SSP in ecospy, adds ecos's CSV writer at the
+  scenario's decimation, initializes with the parameter set, steps to the end (the
+  wheel's ``ecos`` command-line program is installed without its execute bit);
+* ``libcosim``: a Python process that loads the SSP in libcosimpy and steps to the end,
+  writing no results (libcosimpy's file observer records every step, with no
+  decimation: it would write 20 times the rows of the others);
+* ``omsimulator``: ``OMSimulator --stopTime=T --resultFile=F paper1.ssp`` when an
+  ``OMSimulator`` program is on PATH (its fixed-step master at the step the package
+  states), else the row says it is not installed.
+
     python benchmarks/compare_masters.py --out results/bench             # 60 s horizon
     python benchmarks/compare_masters.py --stop 270 --contenders native,doStep
+    python benchmarks/compare_masters.py --contenders native,ecos --no-whole
 """
 from __future__ import annotations
 
@@ -28,6 +47,7 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import statistics
 import subprocess
 import sys
@@ -37,9 +57,11 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 SCENARIO = "paper1"
 ALGORITHM = "jacobi"
-CONTENDERS = ("native", "python", "libcosim", "container", "doStep")
+CONTENDERS = ("native", "python", "libcosim", "ecos", "container", "doStep")
 #: a master, as opposed to the doStep-only figure
-MASTERS = ("native", "python", "libcosim", "container")
+MASTERS = ("native", "python", "libcosim", "ecos", "container")
+#: contenders with a whole-process command (module docstring), and OMSimulator's program
+WHOLE = ("native", "python", "ecos", "libcosim", "omsimulator")
 #: steps of the short run whose time is subtracted from simulate_fmu's (its loading and setup)
 SETUP_STEPS = 20
 
@@ -98,6 +120,54 @@ def work_libcosim(ssp: str, step_s: float, stop_s: float, decimation: int) -> di
     return {"steps": n_steps - 1, "wall_s": time.perf_counter() - wall0, "cpu_s": time.process_time() - cpu0}
 
 
+def _ecospy():
+    sys.path.insert(0, str(REPO / "tests"))
+    from ssp_runners import load_ecospy  # preloads the tbb wheel's libtbb.so.12
+
+    ecospy = load_ecospy()
+    ecospy.EcosLib.set_log_level("err")
+    return ecospy
+
+
+def work_ecos(ssp: str, step_s: float, stop_s: float, decimation: int, parameter_set: str) -> dict:
+    ecospy = _ecospy()
+    n_steps = int(round(stop_s / step_s))
+    with ecospy.EcosSimulation(ssp_path=ssp, step_size=step_s) as sim:
+        sim.init(parameter_set=parameter_set)  # not timed, as libcosim's first step
+        done = 0
+        wall0, cpu0 = time.perf_counter(), time.process_time()
+        while done < n_steps:
+            k = min(decimation, n_steps - done)
+            sim.step(k)
+            done += k
+        wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+        sim.terminate()
+    return {"steps": n_steps, "wall_s": wall, "cpu_s": cpu}
+
+
+def whole_ecos(ssp: str, step_s: float, stop_s: float, decimation: int, parameter_set: str, out: str) -> None:
+    """ecos's whole job in this process: load, write results, initialize, step (the
+    parameter set's name comes from the caller: importing orchestrator here would
+    charge ecos's process with our package's import)."""
+    ecospy = _ecospy()
+    with ecospy.EcosSimulation(ssp_path=ssp, step_size=step_s) as sim:
+        sim.add_csv_writer(str(Path(out) / "results.csv"), decimation_factor=decimation)
+        sim.init(parameter_set=parameter_set)
+        sim.step(int(round(stop_s / step_s)))
+        sim.terminate()
+
+
+def whole_libcosim(ssp: str, step_s: float, stop_s: float) -> None:
+    """libcosim's whole job in this process: load, initialize (first step), step."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+    log_output_level(CosimLogLevel.ERROR)
+    ex = CosimExecution.from_ssp_file(ssp, step_size=int(round(step_s * 1e9)))
+    if not ex.step(int(round(stop_s / step_s))):
+        raise RuntimeError("libcosim step failed")
+
+
 def work_container(container: str, step_s: float, stop_s: float, decimation: int) -> dict:
     import fmpy
 
@@ -126,9 +196,37 @@ def worker(kind: str, args: dict) -> dict:
         return work_ours("native", args["step_s"], args["stop_s"], timing=True)
     if kind == "libcosim":
         return work_libcosim(args["ssp"], args["step_s"], args["stop_s"], args["decimation"])
+    if kind == "ecos":
+        return work_ecos(args["ssp"], args["step_s"], args["stop_s"], args["decimation"], args["parameter_set"])
     if kind == "container":
         return work_container(args["container"], args["step_s"], args["stop_s"], args["decimation"])
     raise ValueError(kind)
+
+
+def whole_command(kind: str, args: dict, out: Path) -> list[str] | None:
+    """The command that runs a contender's whole job (module docstring), or None when
+    it is not available here."""
+    if kind in ("native", "python"):
+        return [sys.executable, "-m", "orchestrator", "run", SCENARIO, "--algorithm", ALGORITHM,
+                "--step", repr(args["step_s"]), "--stop", repr(args["stop_s"]), "--no-plots", "-q",
+                "--engine", kind, "--out", str(out)]
+    if kind in ("ecos", "libcosim"):
+        return [sys.executable, __file__, "--whole-worker", kind, json.dumps({**args, "out": str(out)})]
+    if kind == "omsimulator":
+        program = shutil.which("OMSimulator")
+        if program is None:
+            return None
+        return [program, f"--stopTime={args['stop_s']!r}", f"--resultFile={out / 'results.csv'}", args["ssp"]]
+    raise ValueError(kind)
+
+
+def whole_worker(kind: str, args: dict) -> None:
+    if kind == "ecos":
+        whole_ecos(args["ssp"], args["step_s"], args["stop_s"], args["decimation"], args["parameter_set"], args["out"])
+    elif kind == "libcosim":
+        whole_libcosim(args["ssp"], args["step_s"], args["stop_s"])
+    else:
+        raise ValueError(kind)
 
 
 # ---------------------------------------------------------------------------------
@@ -167,12 +265,38 @@ def build_inputs(folder: Path, steps: list[float], stop_s: float) -> dict:
 # the comparison
 
 
-def measure(kind: str, args: dict) -> dict:
+def _worker_env() -> dict:
     # one thread for numpy's BLAS: its idle threads would otherwise count as CPU time
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
-               OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    return dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
+                OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+
+
+def measure_whole(kind: str, args: dict, out: Path) -> dict | None:
+    """CPU and wall time of a contender's whole process (None: no command here). The
+    CPU time is the child's as the kernel accounts it when it is waited for (user +
+    system, all its threads and the children it waited for)."""
+    cmd = whole_command(kind, args, out)
+    if cmd is None:
+        return None
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    wall0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=_worker_env(), cwd=REPO)
+    stderr = proc.stderr.read()
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - wall0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise RuntimeError(f"whole {kind} at {args['step_s']} s failed ({proc.returncode}):\n"
+                           f"{stderr.decode(errors='replace')[-3000:]}")
+    written = sum(f.stat().st_size for f in out.rglob("*") if f.is_file())
+    return {"cpu_s": usage.ru_utime + usage.ru_stime, "wall_s": wall, "written_bytes": written}
+
+
+def measure(kind: str, args: dict) -> dict:
     proc = subprocess.run([sys.executable, __file__, "--worker", kind, json.dumps(args)],
-                          capture_output=True, text=True, env=env, cwd=REPO)
+                          capture_output=True, text=True, env=_worker_env(), cwd=REPO)
     lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
     if proc.returncode != 0 or not lines:
         raise RuntimeError(f"{kind} at {args['step_s']} s failed:\n{proc.stderr[-3000:]}")
@@ -217,29 +341,67 @@ def overhead_us_per_step(sample: dict, clock: str) -> dict[str, float]:
             "overhead": (sample["exchange_s"] + kernel) * scale}
 
 
-def run_comparison(steps: list[float], stop_s: float, repeat: int, contenders: list[str], folder: Path) -> dict:
+def run_comparison(steps: list[float], stop_s: float, repeat: int, contenders: list[str], folder: Path,
+                   whole: list[str]) -> dict:
     from orchestrator.api import prepare
+    from orchestrator.ssp import PARAMETER_SET
 
     decimation = prepare(SCENARIO).scenario.decimation
-    need_others = any(c in ("libcosim", "container") for c in contenders)
+    need_others = any(c in ("libcosim", "ecos", "container", "omsimulator") for c in contenders + whole)
     inputs = build_inputs(folder, steps, stop_s) if need_others else {s: {} for s in steps}
     samples = {(kind, step): [] for kind in contenders for step in steps}
+    wholes = {(kind, step): [] for kind in whole for step in steps}
     for r in range(repeat):
         for step in steps:
+            args = {"step_s": step, "stop_s": stop_s, "decimation": decimation, "parameter_set": PARAMETER_SET,
+                    **inputs[step]}
             for kind in contenders:  # alternating: one of each, then again
-                args = {"step_s": step, "stop_s": stop_s, "decimation": decimation, **inputs[step]}
                 sample = measure(kind, args)
                 samples[kind, step].append(sample)
                 print(f"  run {r + 1}/{repeat}  {step:.0e} s  {kind:<10} "
                       f"{us_per_step(sample, kind, 'cpu'):8.2f} us/step CPU, "
                       f"{us_per_step(sample, kind, 'wall'):8.2f} us/step wall", flush=True)
+            for kind in whole:
+                sample = measure_whole(kind, args, folder / "whole" / kind)
+                if sample is None:
+                    continue
+                wholes[kind, step].append(sample)
+                print(f"  run {r + 1}/{repeat}  {step:.0e} s  {kind:<10} whole process {sample['cpu_s']:7.2f} s CPU, "
+                      f"{sample['wall_s']:7.2f} s wall, {sample['written_bytes'] / 1e6:.1f} MB written", flush=True)
     medians = {(clock, kind, step): statistics.median(us_per_step(x, kind, clock) for x in v)
                for (kind, step), v in samples.items() for clock in CLOCKS}
     overhead = {(clock, step, part): statistics.median(overhead_us_per_step(x, clock)[part]
                                                        for x in samples["doStep", step])
                 for step in steps for clock in CLOCKS for part in ("set/get", "kernel", "overhead")
                 if ("doStep", step) in samples}
-    return {"medians": medians, "samples": samples, "overhead": overhead}
+    whole_medians = {(clock, kind, step): statistics.median(x[f"{clock}_s"] for x in v)
+                     for (kind, step), v in wholes.items() if v for clock in CLOCKS}
+    return {"medians": medians, "samples": samples, "overhead": overhead, "whole": whole_medians,
+            "whole_samples": wholes}
+
+
+def format_whole_table(result: dict, steps: list[float], whole: list[str], clock: str) -> str:
+    """The whole process next to its stepping loop (the loop's median per-step time
+    times the steps of the horizon), and their ratio."""
+    med, loop = result["whole"], result["medians"]
+    lines = ["| contender | " + " | ".join(f"{s:.0e} s: whole process [s] | stepping loop [s] | whole / loop"
+                                          for s in steps) + " |",
+             "|---|" + "---|---|---|" * len(steps)]
+    stop_s = result["stop_s"]
+    for kind in whole:
+        cells = []
+        for s in steps:
+            if (clock, kind, s) not in med:
+                cells.append("not installed | - | -")
+                continue
+            total = med[clock, kind, s]
+            if (clock, kind, s) in loop:
+                looped = loop[clock, kind, s] * 1e-6 * round(stop_s / s)
+                cells.append(f"{total:.2f} | {looped:.2f} | {total / looped:.2f}")
+            else:
+                cells.append(f"{total:.2f} | - | -")
+        lines.append(f"| {kind} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def format_table(result: dict, steps: list[float], contenders: list[str], clock: str) -> str:
@@ -297,10 +459,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--repeat", type=int, default=3, help="runs of each contender (median taken)")
     p.add_argument("--contenders", default=",".join(CONTENDERS), help=f"subset of {','.join(CONTENDERS)}")
     p.add_argument("--out", default="results/compare_masters", help="folder for the chart, table and inputs")
+    p.add_argument("--no-whole", action="store_true", help="leave out the whole-process measurements")
     p.add_argument("--worker", nargs=2, metavar=("KIND", "JSON"), help=argparse.SUPPRESS)
+    p.add_argument("--whole-worker", nargs=2, metavar=("KIND", "JSON"), help=argparse.SUPPRESS)
     args = p.parse_args(argv)
+    sys.path.insert(0, str(REPO))  # this checkout's orchestrator, as in the worker processes
     if args.worker:
         print(json.dumps(worker(args.worker[0], json.loads(args.worker[1]))))
+        return 0
+    if args.whole_worker:
+        whole_worker(args.whole_worker[0], json.loads(args.whole_worker[1]))
         return 0
     steps = [float(s) for s in args.steps.split(",")]
     contenders = [c for c in args.contenders.split(",") if c]
@@ -312,16 +480,22 @@ def main(argv: list[str] | None = None) -> int:
     where = machine()
     title = f"{SCENARIO}, {ALGORITHM}, {args.stop:g} s horizon, median of {args.repeat}; {where}"
     print(title)
-    result = run_comparison(steps, args.stop, args.repeat, contenders, out / "inputs")
+    whole = [] if args.no_whole else [k for k in WHOLE if k in contenders or k == "omsimulator"]
+    result = run_comparison(steps, args.stop, args.repeat, contenders, out / "inputs", whole)
+    result["stop_s"] = args.stop
     text = title + "\n\n"
     for clock, what in (("cpu", "CPU time of the stepping (the process's, all threads)"),
                         ("wall", "wall time of the stepping")):
         text += f"{what}:\n\n{format_table(result, steps, contenders, clock)}\n\n"
+    if whole:
+        text += ("CPU time of the whole process (start, checks, loading, stepping, writing) and of its "
+                 f"stepping loop:\n\n{format_whole_table(result, steps, whole, 'cpu')}\n\n")
     print()
     print(text)
     (out / "compare_masters.md").write_text(text)
     (out / "compare_masters.json").write_text(json.dumps(
-        {"title": title, "samples": {f"{k} {s:g}": v for (k, s), v in result["samples"].items()}}, indent=1))
+        {"title": title, "samples": {f"{k} {s:g}": v for (k, s), v in result["samples"].items()},
+         "whole_samples": {f"{k} {s:g}": v for (k, s), v in result["whole_samples"].items()}}, indent=1))
     print(f"chart: {plot(result, steps, contenders, out, title)}")
     return 0
 
