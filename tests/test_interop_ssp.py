@@ -315,6 +315,37 @@ def test_signals_round_trip(out):
             assert got["interpolation"] == sig.get("interpolation", "linear" if key == "time_s" else "step")
 
 
+def test_packages_with_our_annotations_on_the_components_still_read(out):
+    """Packages written before our per-component settings moved into the system's
+    annotation (they were each component's own ssd:Annotations) read to the same
+    scenario document."""
+    doc = _signal_scenario()
+    doc["components"]["controller"]["interface"] = "co-simulation"
+    ssp = export_ssp(doc, out / "signals-now.ssp")
+    root = _ssd(ssp)
+    (scen,) = root.iterfind("ssd:System/ssd:Annotations/ssc:Annotation/tc:Scenario", NS)
+    moved = 0
+    for el in list(scen):
+        name = el.get("name") if etree.QName(el).localname == "Component" else el.get("component")
+        (comp,) = root.iterfind(f"ssd:System/ssd:Elements/ssd:Component[@name='{name}']", NS)
+        anns = comp.find("ssd:Annotations", NS)
+        if anns is None:
+            anns = etree.SubElement(comp, f"{{{NS['ssd']}}}Annotations")
+        etree.SubElement(anns, f"{{{NS['ssc']}}}Annotation", type="org.traction-cosim").append(el)
+        moved += 1
+    assert moved == 4  # vehicle, controller and the two SignalSource components
+    before = _rewrite(ssp, out / "signals-before.ssp",
+                      lambda text: etree.tostring(root, xml_declaration=True, encoding="UTF-8").decode())
+
+    def without_paths(d: dict) -> dict:
+        return {**d, "components": {n: {k: v for k, v in c.items() if k != "fmu"} for n, c in d["components"].items()}}
+
+    now, old = without_paths(load_ssp(ssp)), without_paths(load_ssp(before))
+    assert old == now
+    assert now["components"]["vehicle"]["step_multiple"] == 2 and now["components"]["controller"]["interface"] == "co-simulation"
+    assert set(now["signals"]) == set(doc["signals"])
+
+
 @pytest.mark.parametrize("method", ["jacobi", "gauss-seidel"])
 def test_run_ssp_in_the_orchestrator_is_the_json_run(out, method):
     """run X.ssp gives the JSON scenario's numbers exactly, with the signals fed by the
