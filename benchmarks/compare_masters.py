@@ -27,9 +27,9 @@ stepping, writing the results) next to its stepping loop's:
 
 * ``native``, ``python``: ``python -m orchestrator run paper1 --algorithm jacobi --step S
   --stop T --no-plots -q --engine E`` (results.csv and summary.json written);
-* ``ecos``: a Python process that loads the SSP in ecospy, adds ecos's CSV writer at the
-  scenario's decimation, initializes with the parameter set, steps to the end (the
-  wheel's ``ecos`` command-line program is installed without its execute bit);
+* ``ecos``: ecos's own program, ``ecos simulate --path paper1.ssp --stepSize S --stopTime T
+  --parameterSet initialValues --csvConfig C`` (C: its CSV writer at the scenario's
+  decimation; it records every variable, the SignalSource tables' parameters too);
 * ``libcosim``: a Python process that loads the SSP in libcosimpy and steps to the end,
   writing no results (libcosimpy's file observer records every step, with no
   decimation: it would write 20 times the rows of the others);
@@ -145,18 +145,6 @@ def work_ecos(ssp: str, step_s: float, stop_s: float, decimation: int, parameter
     return {"steps": n_steps, "wall_s": wall, "cpu_s": cpu}
 
 
-def whole_ecos(ssp: str, step_s: float, stop_s: float, decimation: int, parameter_set: str, out: str) -> None:
-    """ecos's whole job in this process: load, write results, initialize, step (the
-    parameter set's name comes from the caller: importing orchestrator here would
-    charge ecos's process with our package's import)."""
-    ecospy = _ecospy()
-    with ecospy.EcosSimulation(ssp_path=ssp, step_size=step_s) as sim:
-        sim.add_csv_writer(str(Path(out) / "results.csv"), decimation_factor=decimation)
-        sim.init(parameter_set=parameter_set)
-        sim.step(int(round(stop_s / step_s)))
-        sim.terminate()
-
-
 def whole_libcosim(ssp: str, step_s: float, stop_s: float) -> None:
     """libcosim's whole job in this process: load, initialize (first step), step."""
     from libcosimpy.CosimExecution import CosimExecution
@@ -210,8 +198,18 @@ def whole_command(kind: str, args: dict, out: Path) -> list[str] | None:
         return [sys.executable, "-m", "orchestrator", "run", SCENARIO, "--algorithm", ALGORITHM,
                 "--step", repr(args["step_s"]), "--stop", repr(args["stop_s"]), "--no-plots", "-q",
                 "--engine", kind, "--out", str(out)]
-    if kind in ("ecos", "libcosim"):
-        return [sys.executable, __file__, "--whole-worker", kind, json.dumps({**args, "out": str(out)})]
+    if kind == "ecos":
+        sys.path.insert(0, str(REPO / "tests"))
+        from ssp_runners import ecos_program
+
+        config = out / "csv_config.xml"
+        config.write_text('<ecos:CsvConfig xmlns:ecos="http://github.com/Ecos-platform/libecos/resources/schema/'
+                          f'CsvConfig" decimationFactor="{args["decimation"]}"/>\n')
+        return [*ecos_program(), "simulate", "--path", args["ssp"], "--stepSize", repr(args["step_s"]),
+                "--stopTime", repr(args["stop_s"]), "--parameterSet", args["parameter_set"],
+                "--csvConfig", str(config), "-l", "err"]
+    if kind == "libcosim":
+        return [sys.executable, __file__, "--whole-worker", kind, json.dumps(args)]
     if kind == "omsimulator":
         program = shutil.which("OMSimulator")
         if program is None:
@@ -221,12 +219,9 @@ def whole_command(kind: str, args: dict, out: Path) -> list[str] | None:
 
 
 def whole_worker(kind: str, args: dict) -> None:
-    if kind == "ecos":
-        whole_ecos(args["ssp"], args["step_s"], args["stop_s"], args["decimation"], args["parameter_set"], args["out"])
-    elif kind == "libcosim":
-        whole_libcosim(args["ssp"], args["step_s"], args["stop_s"])
-    else:
+    if kind != "libcosim":
         raise ValueError(kind)
+    whole_libcosim(args["ssp"], args["step_s"], args["stop_s"])
 
 
 # ---------------------------------------------------------------------------------
@@ -275,14 +270,22 @@ def measure_whole(kind: str, args: dict, out: Path) -> dict | None:
     """CPU and wall time of a contender's whole process (None: no command here). The
     CPU time is the child's as the kernel accounts it when it is waited for (user +
     system, all its threads and the children it waited for)."""
-    cmd = whole_command(kind, args, out)
-    if cmd is None:
-        return None
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
+    cmd = whole_command(kind, args, out)
+    if cmd is None:
+        return None
+    env = _worker_env()
+    if kind == "ecos":
+        sys.path.insert(0, str(REPO / "tests"))
+        from ssp_runners import tbb_library
+
+        env["LD_LIBRARY_PATH"] = os.pathsep.join(x for x in (str(tbb_library().parent), env.get("LD_LIBRARY_PATH"))
+                                                 if x)
     wall0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=_worker_env(), cwd=REPO)
+    # in out: where ecos writes its CSV (ours get --out)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env, cwd=out)
     stderr = proc.stderr.read()
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - wall0
@@ -347,6 +350,7 @@ def run_comparison(steps: list[float], stop_s: float, repeat: int, contenders: l
     from orchestrator.ssp import PARAMETER_SET
 
     decimation = prepare(SCENARIO).scenario.decimation
+    folder = folder.resolve()  # the whole-process commands run in folders of their own
     need_others = any(c in ("libcosim", "ecos", "container", "omsimulator") for c in contenders + whole)
     inputs = build_inputs(folder, steps, stop_s) if need_others else {s: {} for s in steps}
     samples = {(kind, step): [] for kind in contenders for step in steps}

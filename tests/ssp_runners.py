@@ -75,13 +75,11 @@ def run_fmpy(a: dict) -> dict:
             "wall_s": time.perf_counter() - wall0}
 
 
-def load_ecospy():
-    """Import ecospy. Its libecosc.so needs oneTBB's libtbb.so.12, which the ``tbb``
-    wheel installs outside site-packages (into the environment's ``lib/``, a data
-    file of the wheel) where the dynamic loader does not look: the library is found
-    through the wheel's own file list and loaded with RTLD_GLOBAL first, so the
-    loader resolves libecosc's dependency to it (no LD_LIBRARY_PATH, which a running
-    process cannot change for itself)."""
+def tbb_library():
+    """oneTBB's libtbb.so.12, which ecos's libraries and program need. The ``tbb`` wheel
+    installs it outside site-packages (into the environment's ``lib/``, a data file of
+    the wheel) where the dynamic loader does not look; it is found through the wheel's
+    own file list."""
     try:
         dist = importlib.metadata.distribution("tbb")
     except importlib.metadata.PackageNotFoundError:
@@ -89,9 +87,42 @@ def load_ecospy():
     lib = next((f for f in dist.files or [] if f.name == "libtbb.so.12"), None)
     if lib is None:
         raise RuntimeError(f"the tbb {dist.version} wheel has no libtbb.so.12")
-    ctypes.CDLL(str(dist.locate_file(lib)), mode=ctypes.RTLD_GLOBAL)
+    return dist.locate_file(lib).resolve()
+
+
+def load_ecospy():
+    """Import ecospy, its libecosc.so's dependency libtbb.so.12 loaded first with
+    RTLD_GLOBAL, so the loader resolves it to that library (LD_LIBRARY_PATH would do
+    only for a process started after setting it)."""
+    ctypes.CDLL(str(tbb_library()), mode=ctypes.RTLD_GLOBAL)
     import ecospy
     return ecospy
+
+
+def ecos_program() -> list[str]:
+    """The command that starts ecos's own program (``ecos simulate ...``), shipped in
+    ecospy's ``binaries/``; run with libtbb.so.12's folder in LD_LIBRARY_PATH. The
+    wheel installs it without its execute bit, so then it is started through its ELF
+    interpreter (the dynamic loader runs a program given as its argument)."""
+    import importlib.util
+    import struct
+
+    spec = importlib.util.find_spec("ecospy")  # found, not imported: that needs libtbb
+    program = os.path.join(spec.submodule_search_locations[0], "binaries", "ecos")
+    if os.access(program, os.X_OK):
+        return [program]
+    with open(program, "rb") as f:
+        elf = f.read(1 << 16)
+    # ELF64 little-endian: program headers at e_phoff, PT_INTERP (3) names the loader
+    phoff, = struct.unpack_from("<Q", elf, 0x20)
+    phentsize, phnum = struct.unpack_from("<HH", elf, 0x36)
+    for i in range(phnum):
+        p_type, = struct.unpack_from("<I", elf, phoff + i * phentsize)
+        if p_type == 3:
+            offset, = struct.unpack_from("<Q", elf, phoff + i * phentsize + 8)
+            size, = struct.unpack_from("<Q", elf, phoff + i * phentsize + 32)
+            return [elf[offset:offset + size].rstrip(b"\0").decode(), program]
+    raise RuntimeError(f"{program} is not executable and names no ELF interpreter")
 
 
 def _ecos_value(sim, identifier: str) -> float:
