@@ -205,6 +205,9 @@ def test_exported_ssd_meets_omsimulators_importer(shipped_ssp):
     first = next(c for c in anns if _pugi(c) == "ssc:Annotation")
     assert first.get("type") == "org.openmodelica"
     (oms,) = [c for c in first if _pugi(c) == "oms:Annotations"]
+    # its Python API (src/OMSimulatorPython, lxml) finds the same elements by namespace
+    # (namespace.py) rather than by prefix
+    assert etree.QName(oms).namespace == "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
     (info,) = [c for c in oms if _pugi(c) == "oms:SimulationInformation"]
     (master,) = [c for c in info if _pugi(c) == "oms:FixedStepMaster"]
     # SystemWC::importFromSSD_SimulationInformation: description is the solver name
