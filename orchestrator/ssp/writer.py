@@ -9,8 +9,10 @@ Structure Package (SSP 1.0), a zip archive with
   name :data:`~orchestrator.ssp.common.PARAMETER_SET`; the units used (``ssd:Units``);
   the ``ssd:DefaultExperiment`` (start, stop);
 * the tool settings as annotations, each where its importer reads it (SSP 1.0,
-  ``ssc:Annotation``: "the type of the annotation, in reverse domain name notation";
-  a tool processes the types it knows and ignores the others): the step size for
+  SystemStructureCommon.xsd, ``ssc:Annotation/@type``: types in reverse domain name
+  notation "of a domain that is controlled by the entity defining the semantics and
+  content of the annotation", e.g. the tool vendor's; an importer acts on the types
+  it knows, so one SSD carries each tool's settings side by side): the step size for
   libcosim (``osp:FixedStepAlgorithm baseStepSize`` in the default experiment's
   annotations) and for OMSimulator (``oms:FixedStepMaster`` in the system's first
   annotation); ours (``org.traction-cosim``, on the system and the default
@@ -163,7 +165,7 @@ def _component_element(elements, system: System, comp: Component, resources: dic
     refuses every child of ``ssd:Component`` but ``ssd:Connectors``,
     ``ssd:ElementGeometry`` and ``ssd:ParameterBindings`` ("Unexpected tag",
     ComponentFMUCS::NewComponent and ComponentFMU3CS::NewComponent), although SSP 1.0
-    allows ``ssd:Annotations`` there. A scenario on one step (every shipped one)
+    allows ``ssd:Annotations`` there (SystemStructureDescription.xsd, TComponent). A scenario on one step (every shipped one)
     therefore loads in all three; a multirate one keeps its rates in libcosim and
     ecos, and OMSimulator (which steps all components alike) cannot read it."""
     spec, sc = comp.spec, system.scenario
