@@ -28,8 +28,10 @@ stepping, writing the results) next to its stepping loop's:
 * ``native``, ``python``: ``python -m orchestrator run paper1 --algorithm jacobi --step S
   --stop T --no-plots -q --engine E`` (results.csv and summary.json written);
 * ``ecos``: ecos's own program, ``ecos simulate --path paper1.ssp --stepSize S --stopTime T
-  --parameterSet initialValues --csvConfig C`` (C: its CSV writer at the scenario's
-  decimation; it records every variable, the SignalSource tables' parameters too);
+  --parameterSet initialValues --csvConfig C``; C has its CSV writer record what ours
+  records (every component's outputs: the SSD's output connectors) at the scenario's
+  decimation (by default it records every variable, the SignalSource tables' hundreds
+  of parameters too);
 * ``libcosim``: a Python process that loads the SSP in libcosimpy and steps to the end,
   writing no results (libcosimpy's file observer records every step, with no
   decimation: it would write 20 times the rows of the others);
@@ -203,8 +205,7 @@ def whole_command(kind: str, args: dict, out: Path) -> list[str] | None:
         from ssp_runners import ecos_program
 
         config = out / "csv_config.xml"
-        config.write_text('<ecos:CsvConfig xmlns:ecos="http://github.com/Ecos-platform/libecos/resources/schema/'
-                          f'CsvConfig" decimationFactor="{args["decimation"]}"/>\n')
+        config.write_text(ecos_csv_config(args["ssp"], args["decimation"]))
         return [*ecos_program(), "simulate", "--path", args["ssp"], "--stepSize", repr(args["step_s"]),
                 "--stopTime", repr(args["stop_s"]), "--parameterSet", args["parameter_set"],
                 "--csvConfig", str(config), "-l", "err"]
@@ -216,6 +217,29 @@ def whole_command(kind: str, args: dict, out: Path) -> list[str] | None:
             return None
         return [program, f"--stopTime={args['stop_s']!r}", f"--resultFile={out / 'results.csv'}", args["ssp"]]
     raise ValueError(kind)
+
+
+def ecos_csv_config(ssp: str, decimation: int) -> str:
+    """ecos's CSV writer configuration (its csv_writer.cpp reads ecos:CsvConfig/@decimationFactor
+    and ecos:components/ecos:component[@name]/ecos:variable[@name]) recording each
+    component's output connectors, as our run records the outputs."""
+    import zipfile
+    from xml.sax.saxutils import quoteattr
+
+    from lxml import etree
+
+    from orchestrator.ssp import NS
+
+    with zipfile.ZipFile(ssp) as z:
+        root = etree.fromstring(z.read("SystemStructure.ssd"))
+    lines = ['<ecos:CsvConfig xmlns:ecos="http://github.com/Ecos-platform/libecos/resources/schema/CsvConfig" '
+             f'decimationFactor="{decimation}">', "  <ecos:components>"]
+    for comp in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NS):
+        lines.append(f"    <ecos:component name={quoteattr(comp.get('name'))}>")
+        lines += [f"      <ecos:variable name={quoteattr(c.get('name'))}/>"
+                  for c in comp.iterfind("ssd:Connectors/ssd:Connector[@kind='output']", NS)]
+        lines.append("    </ecos:component>")
+    return "\n".join(lines + ["  </ecos:components>", "</ecos:CsvConfig>", ""])
 
 
 def whole_worker(kind: str, args: dict) -> None:
