@@ -533,6 +533,20 @@ def libcosim_cell() -> list:
                 "largest difference: ", join(*parts, sep="; "))
 
 
+def ecos_cell() -> list:
+    from interop_agreement import LIBCOSIM_VARIABLES, ecos_comparison
+    parts = []
+    for name in LIBCOSIM_VARIABLES:
+        measured = ecos_comparison(name)
+        if measured.result is None:
+            raise RuntimeError(f"ecos failed on {name}: {measured.log[-2000:]}")
+        what = f"{name} ({measured.reference.index.values[-1]:g} s"
+        what += ", against our Jacobi run of the package itself)" if name == "realistic1" else ")"
+        parts.append(join(f"{what}: ", differences_phrase(measured.agreement)))
+    return join("each shipped scenario's SSP as exported against our Jacobi run at 1 ms, largest difference: ",
+                join(*parts, sep="; "))
+
+
 def fmpy_ssp_cell() -> list:
     from interop_agreement import fmpy_ssp_comparison
     measured = fmpy_ssp_comparison()
@@ -590,6 +604,11 @@ def interop_table() -> list:
          "SSP parameter bindings of outputs are not applied (\"Non-input causality for variable ...\"), so the FMUs "
          "take their initial conditions as parameters (`v_start`, `i_f_start`, ...) and every exported SSP runs as "
          "it is; times and steps in integer nanoseconds"],
+        ["ecos (ecospy 0.7.2)", "the exported SSP of every shipped scenario", ecos_cell(),
+         "applies only the parameter set named in `init(parameter_set=...)`, so the export names every set "
+         "`initialValues`; the step size is the caller's; its FMI 3.0 loader prints "
+         "\"Function \"fmi3GetVersion\" is not provided by this FMU\" for every FMU (it asks before binding the "
+         "binary's functions), harmless"],
         ["fmpy `simulate_ssp`", "the exported SSP of paper 2", fmpy_ssp_cell(),
          "ignores the SSD's parameter bindings (pass `parameter_set=orchestrator.ssp.parameter_set_for_fmpy(path)`); "
          "no initialization exchange, so paper 1 fails: \"variable 'u_line' = 0 [V] is outside its range 500 to 900 "
