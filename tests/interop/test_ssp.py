@@ -5,6 +5,8 @@ paper2 and paper1 are exported as System Structure Packages and run
     [error]/[fatal] fails the test),
 (b) in fmpy's SSP support (fmpy.ssp.simulation.simulate_ssp, also a separate process),
 (c) back in this orchestrator (``run X.ssp``),
+(d) in ecos through ecospy (a separate process, with the package's one parameter
+    set named in init, as ecos requires),
 and compared with the orchestrator's run of the JSON scenario at the same
 communication step, 1 ms. libcosim's fixed-step algorithm and fmpy's loop are
 Jacobi schemes (all components step from the values of the previous communication
@@ -27,6 +29,7 @@ Where a tool lacks a feature, the test asserts the tool's own error or log text
 from __future__ import annotations
 
 import copy
+import ctypes
 import json
 import subprocess
 import sys
@@ -40,9 +43,9 @@ from lxml import etree
 from orchestrator import fmus, run
 from orchestrator.scenario import ScenarioError, builtin_scenarios
 from orchestrator.api import export_ssp
-from orchestrator.ssp import NS, SspError, load_ssp, schema_errors
+from orchestrator.ssp import NS, PARAMETER_SET, SspError, load_ssp, schema_errors
 
-from tools.agreement import LIBCOSIM_VARIABLES, fmpy_ssp_comparison, libcosim_comparison
+from tools.agreement import LIBCOSIM_VARIABLES, ecos_comparison, fmpy_ssp_comparison, libcosim_comparison
 from tools.agreement import largest_difference as _diff, run_tool as _tool
 
 REPO = Path(__file__).resolve().parents[2]
@@ -163,6 +166,103 @@ def test_paper2_package_structure(paper2_ssp):
     assert (rad.get("s"), rad.get("rad")) == ("-1", "1")
 
 
+# ---- what the importers' sources require of the SSD ----------------------------------------
+# OMSimulator (src/OMSimulatorLib, C++, pugixml: element names are matched with their
+# prefixes, literally) is not installed here; its rules are checked on the SSD itself.
+
+def _pugi(el) -> str:
+    """An element's name as pugixml sees it: prefix:localname, as written."""
+    return f"{el.prefix}:{etree.QName(el).localname}" if el.prefix else etree.QName(el).localname
+
+
+def _children(el) -> list[str]:
+    return [_pugi(c) for c in el if isinstance(c.tag, str)]
+
+
+@pytest.fixture(scope="module", params=sorted(builtin_scenarios()))
+def shipped_ssp(request, out) -> tuple[str, Path]:
+    if request.param != "paper2":
+        _need_motorgroup()
+    return request.param, export_ssp(request.param, out / f"{request.param}-shipped.ssp")
+
+
+def test_exported_ssd_meets_omsimulators_importer(shipped_ssp):
+    """Each rule of OMSimulator's SSP import (command line and oms_importFile), from
+    its source, on every shipped scenario's package."""
+    name, ssp = shipped_ssp
+    root = _ssd(ssp)
+    step = load_ssp(ssp)["algorithm"]["step_s"]
+    # Model::importFromSnapshot: the root holds ssd:System, ssd:Units,
+    # ssd:Enumerations and ssd:DefaultExperiment only ("wrong xml schema detected")
+    assert set(_children(root)) <= {"ssd:System", "ssd:Units", "ssd:Enumerations", "ssd:DefaultExperiment"}
+    (system,) = root.iterfind("ssd:System", NS)
+    # Model::getSystemType: the type comes from the FIRST ssc:Annotation of the
+    # system's ssd:Annotations, of type org.openmodelica, through
+    # oms:Annotations/oms:SimulationInformation; getSystemTypeHelper makes an
+    # oms:FixedStepMaster a co-simulation system (else no type: "[NewSystem]
+    # internal error", "Unable to add System")
+    (anns,) = [c for c in system if _pugi(c) == "ssd:Annotations"]
+    first = next(c for c in anns if _pugi(c) == "ssc:Annotation")
+    assert first.get("type") == "org.openmodelica"
+    (oms,) = [c for c in first if _pugi(c) == "oms:Annotations"]
+    # its Python API (src/OMSimulatorPython, lxml) finds the same elements by namespace
+    # (namespace.py) rather than by prefix
+    assert etree.QName(oms).namespace == "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
+    (info,) = [c for c in oms if _pugi(c) == "oms:SimulationInformation"]
+    (master,) = [c for c in info if _pugi(c) == "oms:FixedStepMaster"]
+    # SystemWC::importFromSSD_SimulationInformation: description is the solver name
+    # (setSolverMethod knows "oms-ma", the fixed-step master), stepSize the step
+    assert master.get("description") == "oms-ma" and float(master.get("stepSize")) == step
+    # System::importFromSnapshot: ssd:Elements holds ssd:Component and ssd:System only
+    (elements,) = [c for c in system if _pugi(c) == "ssd:Elements"]
+    assert set(_children(elements)) == {"ssd:Component"}
+    for comp in elements:
+        # ComponentFMUCS::NewComponent (and ComponentFMU3CS): a component holds
+        # ssd:Connectors, ssd:ElementGeometry and ssd:ParameterBindings only; anything
+        # else is "Wrong xml schema detected. Unexpected tag" (ssd:Annotations too)
+        assert set(_children(comp)) <= {"ssd:Connectors", "ssd:ElementGeometry", "ssd:ParameterBindings"}, \
+            (comp.get("name"), _children(comp))
+        assert comp.get("type") in ("application/x-fmu-sharedlibrary", None)
+        for conn in comp.iterfind("ssd:Connectors/ssd:Connector", NS):
+            # Connector::NewConnector: these kinds, and a Real/Integer/Boolean/
+            # Enumeration type element (no String connectors)
+            assert conn.get("kind") in ("input", "output", "parameter", "calculatedParameter")
+            assert _children(conn)[0] in ("ssc:Real", "ssc:Integer", "ssc:Boolean", "ssc:Enumeration")
+        for pb in comp.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+            # Values::importFromSnapshot: an inline binding is read from
+            # ssd:ParameterValues/ssv:ParameterSet/ssv:Parameters
+            assert _children(pb) == ["ssd:ParameterValues"]
+            (ps,) = pb
+            assert _children(ps) == ["ssv:ParameterSet"] and _children(ps[0]) == ["ssv:Parameters"]
+
+
+def test_exported_ssd_meets_ecos_and_libcosim_importers(shipped_ssp):
+    """ecos (src/ecos/ssp/ssp.cpp) and libcosim (src/cosim/ssp/ssp_parser.cpp) match
+    prefixed names literally too; what each reads, on every shipped scenario."""
+    name, ssp = shipped_ssp
+    root = _ssd(ssp)
+    # ecos parse_elements: the parameter sets of all components are gathered by their
+    # name, and init(parameter_set=NAME) applies that one set only: one name for all
+    sets = list(root.iterfind(".//ssv:ParameterSet", NS))
+    assert sets and {ps.get("name") for ps in sets} == {PARAMETER_SET}
+    assert all(p.prefix == "ssv" for ps in sets for p in ps.iter() if isinstance(p.tag, str))
+    # ecos parse_component: any com.opensimulationplatform annotation of a component
+    # sets its step size hint from osp:StepSizeHint (0 when absent); a shipped
+    # scenario is single-rate, so its components have no annotation at all
+    assert not list(root.iterfind("ssd:System/ssd:Elements/ssd:Component/ssd:Annotations", NS))
+    # libcosim ssp_parser: the step of its fixed-step algorithm from the default
+    # experiment's com.opensimulationplatform annotation
+    (fs,) = root.iterfind("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']/"
+                          "osp:Algorithm/osp:FixedStepAlgorithm", NS)
+    assert float(fs.get("baseStepSize")) == load_ssp(ssp)["algorithm"]["step_s"]
+    # ecos parse_connection: every connection's ends are connectors of their components
+    comps = {c.get("name"): {k.get("name") for k in c.iterfind("ssd:Connectors/ssd:Connector", NS)}
+             for c in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NS)}
+    for c in root.iterfind("ssd:System/ssd:Connections/ssd:Connection", NS):
+        assert c.get("startConnector") in comps[c.get("startElement")]
+        assert c.get("endConnector") in comps[c.get("endElement")]
+
+
 def _signal_scenario() -> dict:
     """paper2's two FMUs with every kind of signal: a constant, a linear time table,
     an Integer step table, a track table over vehicle.x; the vehicle on a 2-step
@@ -216,6 +316,37 @@ def test_signals_round_trip(out):
             key = "time_s" if sig["type"] == "time_table" else "position_m"
             assert got[key] == [float(x) for x in sig[key]] and got["values"] == sig["values"], name
             assert got["interpolation"] == sig.get("interpolation", "linear" if key == "time_s" else "step")
+
+
+def test_packages_with_our_annotations_on_the_components_still_read(out):
+    """Packages written before our per-component settings moved into the system's
+    annotation (they were each component's own ssd:Annotations) read to the same
+    scenario document."""
+    doc = _signal_scenario()
+    doc["components"]["controller"]["interface"] = "co-simulation"
+    ssp = export_ssp(doc, out / "signals-now.ssp")
+    root = _ssd(ssp)
+    (scen,) = root.iterfind("ssd:System/ssd:Annotations/ssc:Annotation/tc:Scenario", NS)
+    moved = 0
+    for el in list(scen):
+        name = el.get("name") if etree.QName(el).localname == "Component" else el.get("component")
+        (comp,) = root.iterfind(f"ssd:System/ssd:Elements/ssd:Component[@name='{name}']", NS)
+        anns = comp.find("ssd:Annotations", NS)
+        if anns is None:
+            anns = etree.SubElement(comp, f"{{{NS['ssd']}}}Annotations")
+        etree.SubElement(anns, f"{{{NS['ssc']}}}Annotation", type="org.traction-cosim").append(el)
+        moved += 1
+    assert moved == 4  # vehicle, controller and the two SignalSource components
+    before = _rewrite(ssp, out / "signals-before.ssp",
+                      lambda text: etree.tostring(root, xml_declaration=True, encoding="UTF-8").decode())
+
+    def without_paths(d: dict) -> dict:
+        return {**d, "components": {n: {k: v for k, v in c.items() if k != "fmu"} for n, c in d["components"].items()}}
+
+    now, old = without_paths(load_ssp(ssp)), without_paths(load_ssp(before))
+    assert old == now
+    assert now["components"]["vehicle"]["step_multiple"] == 2 and now["components"]["controller"]["interface"] == "co-simulation"
+    assert set(now["signals"]) == set(doc["signals"])
 
 
 @pytest.mark.parametrize("method", ["jacobi", "gauss-seidel"])
@@ -413,28 +544,120 @@ def test_shipped_scenario_in_libcosim_as_exported(name, out):
     assert all(d[k] < tol for k, tol in tolerances.items()), d
     if name == "realistic2":
         until, bounds = REALISTIC2_EARLY
-        keep = sum(t < until for t in res["time"])
-        early = _diff({"time": res["time"][:keep], "values": {k: v[:keep] for k, v in res["values"].items()}},
-                      reference, list(bounds))
+        early = _diff(_until(res, until), reference, list(bounds))
         assert all(early[k] < tol for k, tol in bounds.items()), early
     if name == "paper2":
-        early = _diff({"time": [t for t in res["time"] if t < 9.5],
-                       "values": {k: v[:sum(t < 9.5 for t in res["time"])] for k, v in res["values"].items()}},
-                      reference, PAPER2_VARS)
+        early = _diff(_until(res, 9.5), reference, PAPER2_VARS)
         assert max(early.values()) < 1e-9, early
+    _check_shipped_physics(name, res["values"])
+
+
+def _until(res: dict, t_end: float) -> dict:
+    """A tool's result cut to its samples before t_end."""
+    keep = sum(t < t_end for t in res["time"])
+    return {"time": res["time"][:keep], "values": {k: v[:keep] for k, v in res["values"].items()}}
+
+
+def _check_shipped_physics(name: str, values: dict) -> None:
+    """What a foreign master's run of a shipped scenario must show whatever its
+    coupling: the scenario's own initial conditions and the speeds its description
+    states (so a package run with default parameters fails)."""
+    if name == "paper2":
         # the paper's run from V(0) = 10.5 m/s, not from rest: dry, wet, low windows
         # all reached (omega_w leaves 50 rad/s) and V(30 s) about 34 m/s
-        assert res["values"]["vehicle.v"][0] > 10.0
-        assert res["values"]["vehicle.omega_w"][-1] > 100
-        assert 30.0 < res["values"]["vehicle.v"][-1] < 38.0
+        assert values["vehicle.v"][0] > 10.0
+        assert values["vehicle.omega_w"][-1] > 100
+        assert 30.0 < values["vehicle.v"][-1] < 38.0
     else:
         # the field established from the start (i_f = uf/Rf, Table 1: 267 V / 11.72 Ohm;
         # realistic2 too: at its 1.5 m/s start the full field is within the voltage margin)
-        assert res["values"]["motor_1.i_f"][0] == pytest.approx(267.0 / 11.72, abs=1e-3)
+        assert values["motor_1.i_f"][0] == pytest.approx(267.0 / 11.72, abs=1e-3)
         # the paper's top speed about 8.3 m/s; realistic1 20 m/s; realistic2 6.5 m/s when
         # the rail turns low at 10 s (its scenario description)
         top_speed = 6.0 if name == "realistic2" else 8.0
-        assert max(res["values"]["vehicle.v"]) > top_speed
+        assert max(values["vehicle.v"]) > top_speed
+
+
+# ---- (d) ecos --------------------------------------------------------------------------------
+
+# Per shipped scenario, the largest |ecos - orchestrator's Jacobi run| allowed (the
+# variables are libcosim's). ecos's fixed-step algorithm is a Jacobi scheme like
+# libcosim's; its time is a running sum of the step, so it differs from ours (k * h)
+# in the last bits, which only matters where a run is sensitive to it. Measured at
+# 1 ms (tools.agreement.ecos_comparison, printed): paper2 identical to 6e-14 until
+# 9.5 s (ECOS_PAPER2_EARLY), over the 30 s 4.3e-10 m/s, 2.1e-3 rad/s (at the adhesion
+# peak, as for libcosim), 2.1e-5 in slip; paper1 2.0e-10 m/s, 2.8e-8 V, 1.5e-7 A,
+# 1.5e-9 A; realistic1 (against our Jacobi run of the same package, as for libcosim)
+# 4.3e-10 m/s, 2.2e-7 V, 1.2e-6 A, 2.9e-9 A; realistic2 1.6e-15 m/s, 6.8e-13 V,
+# 7.1e-13 A, 0 A over its 20 s (no limit-cycle phase shift as with libcosim's rounded
+# times). Bounds: about 10 times that (1e-12 A where the measured was 0).
+ECOS_TOLERANCES = {
+    "paper2": {"vehicle.v": 5e-9, "vehicle.omega_w": 2e-2, "vehicle.slip": 2e-4},
+    "paper1": {"vehicle.v": 2e-9, "supply.v_dc": 3e-7, "motor_1.i_a": 1.5e-6, "motor_1.i_f": 1.5e-8},
+    "realistic1": {"vehicle.v": 5e-9, "supply.v_dc": 2e-6, "motor_1.i_a": 1.2e-5, "motor_1.i_f": 3e-8},
+    "realistic2": {"vehicle.v": 2e-14, "supply.v_dc": 7e-12, "motor_1.i_a": 7e-12, "motor_1.i_f": 1e-12},
+}
+#: paper2 before the wet-rail window's adhesion peak: (until [s], bound on every variable)
+ECOS_PAPER2_EARLY = (9.5, 1e-12)
+
+
+def test_every_shipped_scenario_has_an_ecos_check():
+    assert set(ECOS_TOLERANCES) == set(builtin_scenarios())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(ECOS_TOLERANCES))
+def test_shipped_scenario_in_ecos_as_exported(name):
+    """The exported package of each shipped scenario, run in ecos as it is (no value
+    set through its API; the package's one parameter set named in init, the only way
+    ecos applies bindings), gives the orchestrator's Jacobi results."""
+    if name != "paper2":
+        _need_motorgroup()
+    measured = ecos_comparison(name)
+    res, reference = measured.result, measured.reference
+    assert res is not None, f"ecos run failed: {measured.log[-3000:]}"
+    stop = float(reference.index.values[-1])
+    assert res["ok"] and res["steps"] == int(round(stop / STEP))
+    assert res["ecos_time"] == pytest.approx(stop, abs=1e-9)
+    # ecos warns of each binding it cannot apply ("No variable named ...")
+    assert "no variable named" not in measured.log.lower(), measured.log[-3000:]
+    d = measured.agreement
+    assert all(d[k] < tol for k, tol in ECOS_TOLERANCES[name].items()), d
+    if name == "paper2":
+        until, bound = ECOS_PAPER2_EARLY
+        early = _diff(_until(res, until), reference, PAPER2_VARS)
+        assert max(early.values()) < bound, early
+    # the bindings were applied: the initial conditions at t = 0, after init
+    if name == "paper2":
+        assert res["start"]["vehicle.v"] == 10.5 and res["start"]["vehicle.omega_w"] == 50.0
+    else:
+        assert res["start"]["motor_1.i_f"] == pytest.approx(267.0 / 11.72, abs=1e-3)
+    _check_shipped_physics(name, res["values"])
+
+
+def test_ecos_fmi3_version_message_is_its_loaders_own(tmp_path):
+    """ecos prints 'Function "fmi3GetVersion" is not provided by this FMU' for every
+    FMI 3.0 FMU, ours too, although the binary exports it. The cause is ecos's: its
+    create_fmi3_model_description (src/fmilibcpp/fmi3/fmi3_model_description.cpp)
+    calls fmi3_getVersion while it reads the model description, but fmi4c, the FMI
+    library ecos builds in (Ecos-platform/fmi4c at the commit ecos pins), opens the
+    binary and binds its functions only when it instantiates (loadFunctionsFmi3 in
+    fmi3_instantiateCoSimulation); until then each function is a placeholder that
+    prints this line. ecos then takes the version as "3.0" and runs the FMU."""
+    fmu = fmus.fmu_path("VehicleDynamics", 3)
+    res, log = _tool("ecos-fmu", {"fmu": str(fmu), "step_s": STEP, "steps": 100, "observe": ["v"]})
+    assert res is not None, log[-3000:]
+    message = 'Function "fmi3GetVersion" is not provided by this FMU'
+    reading, instantiating = log.split("--- model added")
+    assert message in reading  # printed while only the model description is read
+    assert "not provided" not in instantiating  # nothing missing once the binary is bound
+    assert res["ecos_time"] == pytest.approx(0.1, abs=1e-12)
+    # and the binary exports fmi3GetVersion, which answers the FMI version
+    with zipfile.ZipFile(fmu) as z:
+        z.extract("binaries/x86_64-linux/VehicleDynamics.so", tmp_path)
+    lib = ctypes.CDLL(str(tmp_path / "binaries/x86_64-linux/VehicleDynamics.so"))
+    lib.fmi3GetVersion.restype = ctypes.c_char_p
+    assert lib.fmi3GetVersion() == b"3.0"
 
 
 # ---- (b) fmpy's SSP support --------------------------------------------------------------
