@@ -62,8 +62,8 @@ set(FMU_LIBRARY_SUFFIX "${CMAKE_SHARED_LIBRARY_SUFFIX}")
 message(STATUS "FMU binaries: binaries/${FMI2_PLATFORM} (FMI 2.0), binaries/${FMI3_PLATFORM} (FMI 3.0), *${FMU_LIBRARY_SUFFIX}")
 
 set(FRAMEWORK_DIR "${FMUS_SRC}/framework")
-set(FRAMEWORK_COMMON_SOURCES api_common.c instance.c solver.c variables.c)
-set(FRAMEWORK_HEADERS model.h instance.h api_common.h)
+set(FRAMEWORK_COMMON_SOURCES api_common.c instance.c values.c cosim.c model_exchange.c fmu_state.c solver.c variables.c)
+set(FRAMEWORK_HEADERS model.h instance.h api_common.h values.h cosim.h model_exchange.h fmu_state.h solver.h)
 # Physics shared by more than one model (e.g. the adhesion curve), header-only.
 set(COMMON_DIR "${FMUS_SRC}/common")
 file(GLOB COMMON_HEADERS "${COMMON_DIR}/*.h")

@@ -1,11 +1,15 @@
 /*
  * The FMI 2.0 API (Model Exchange and Co-Simulation in one binary), written once for
- * all models: a thin translation of FMI 2.0 types and callbacks onto api_common.c and
- * instance.c. Every FMI 2.0 function is exported; the ones a capability flag says we
+ * all models: a thin translation of FMI 2.0 types and callbacks onto the instance
+ * (instance.h) and its jobs: api_common.c, values.c, cosim.c, model_exchange.c,
+ * fmu_state.c. Every FMI 2.0 function is exported; the ones a capability flag says we
  * lack return fmi2Error and log why.
  */
 #include "fmi2Functions.h"
 #include "api_common.h"
+#include "cosim.h"
+#include "fmu_state.h"
+#include "model_exchange.h"
 
 typedef struct {
     Instance core; /* first member: an Fmi2Instance* is an Instance* */
@@ -134,34 +138,34 @@ NO_STRINGS(fmi2SetString, const)
 
 FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ENTER("fmi2GetFMUstate", M_ANY);
-    RETURN(api_get_state(inst, "fmi2GetFMUstate", FMUstate, allocate_state));
+    RETURN(fmu_state_get(inst, "fmi2GetFMUstate", FMUstate, allocate_state));
 }
 
 FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     ENTER("fmi2SetFMUstate", M_ANY);
-    RETURN(api_set_state(inst, "fmi2SetFMUstate", FMUstate));
+    RETURN(fmu_state_set(inst, "fmi2SetFMUstate", FMUstate));
 }
 
 FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ENTER("fmi2FreeFMUstate", M_ANY);
-    RETURN(api_free_state(inst, "fmi2FreeFMUstate", FMUstate, free_state));
+    RETURN(fmu_state_free(inst, "fmi2FreeFMUstate", FMUstate, free_state));
 }
 
 FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     ENTER("fmi2SerializedFMUstateSize", M_ANY);
-    RETURN(api_serialized_state_size(inst, "fmi2SerializedFMUstateSize", size));
+    RETURN(fmu_state_serialized_size(inst, "fmi2SerializedFMUstateSize", size));
 }
 
 FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
                                              size_t size) {
     ENTER("fmi2SerializeFMUstate", M_ANY);
-    RETURN(api_serialize_state(inst, "fmi2SerializeFMUstate", FMUstate, (unsigned char *)serializedState, size));
+    RETURN(fmu_state_serialize(inst, "fmi2SerializeFMUstate", FMUstate, (unsigned char *)serializedState, size));
 }
 
 FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                                fmi2FMUstate *FMUstate) {
     ENTER("fmi2DeSerializeFMUstate", M_ANY);
-    RETURN(api_deserialize_state(inst, "fmi2DeSerializeFMUstate", (const unsigned char *)serializedState, size,
+    RETURN(fmu_state_deserialize(inst, "fmi2DeSerializeFMUstate", (const unsigned char *)serializedState, size,
                                  FMUstate, allocate_state));
 }
 

@@ -1,7 +1,8 @@
 /*
  * The FMI 3.0 API (Model Exchange and Co-Simulation in one binary) on the same
  * instance core as fmi2.c: a thin translation of FMI 3.0 types and callbacks onto
- * api_common.c and instance.c. Real variables are Float64, Integer variables Int32.
+ * api_common.c and the instance's jobs (fmi2.c names them). Real variables are
+ * Float64, Integer variables Int32.
  * Two kinds of variables exist only here: the independent variable `time` and one
  * Float64 local per event indicator (FMI 3.0 declares event indicators as
  * variables); their value references follow the model's (see describe.c).
@@ -11,6 +12,9 @@
 
 #include "fmi3Functions.h"
 #include "api_common.h"
+#include "cosim.h"
+#include "fmu_state.h"
+#include "model_exchange.h"
 
 #define VR_TIME ((unsigned)NUMBER_OF_VARIABLES)
 #define VR_Z0 ((unsigned)NUMBER_OF_VARIABLES + 1u)
@@ -245,34 +249,34 @@ FMI3_Export fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3Va
 
 FMI3_Export fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     ENTER("fmi3GetFMUState", M_ANY);
-    RETURN(api_get_state(inst, "fmi3GetFMUState", FMUState, allocate_state));
+    RETURN(fmu_state_get(inst, "fmi3GetFMUState", FMUState, allocate_state));
 }
 
 FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
     ENTER("fmi3SetFMUState", M_ANY);
-    RETURN(api_set_state(inst, "fmi3SetFMUState", FMUState));
+    RETURN(fmu_state_set(inst, "fmi3SetFMUState", FMUState));
 }
 
 FMI3_Export fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     ENTER("fmi3FreeFMUState", M_ANY);
-    RETURN(api_free_state(inst, "fmi3FreeFMUState", FMUState, free_state));
+    RETURN(fmu_state_free(inst, "fmi3FreeFMUState", FMUState, free_state));
 }
 
 FMI3_Export fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
     ENTER("fmi3SerializedFMUStateSize", M_ANY);
-    RETURN(api_serialized_state_size(inst, "fmi3SerializedFMUStateSize", size));
+    RETURN(fmu_state_serialized_size(inst, "fmi3SerializedFMUStateSize", size));
 }
 
 FMI3_Export fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                              size_t size) {
     ENTER("fmi3SerializeFMUState", M_ANY);
-    RETURN(api_serialize_state(inst, "fmi3SerializeFMUState", FMUState, serializedState, size));
+    RETURN(fmu_state_serialize(inst, "fmi3SerializeFMUState", FMUState, serializedState, size));
 }
 
 FMI3_Export fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                                fmi3FMUState *FMUState) {
     ENTER("fmi3DeserializeFMUState", M_ANY);
-    RETURN(api_deserialize_state(inst, "fmi3DeserializeFMUState", serializedState, size, FMUState, allocate_state));
+    RETURN(fmu_state_deserialize(inst, "fmi3DeserializeFMUState", serializedState, size, FMUState, allocate_state));
 }
 
 /* ---- not supported ---------------------------------------------------------------- */

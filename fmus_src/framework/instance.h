@@ -1,8 +1,12 @@
 /*
- * What the FMI 2.0 and FMI 3.0 API layers (fmi2.c, fmi3.c) share: an instance, its
- * modes, value checks, the Co-Simulation step, events, and FMU state copies.
- * Written once here, with the API-level helpers in api_common.h; each layer only
- * translates its API's types and callbacks.
+ * One FMU instance, whatever its FMI version: its data, its modes, logging, the life
+ * cycle up to the end of initialization, and what both interfaces need at every
+ * accepted point (outputs up to date, event indicators stored, values finite). The
+ * jobs on top of it have their own files: values.c (get/set, input extrapolation),
+ * cosim.c (the Co-Simulation step with located events), model_exchange.c, fmu_state.c
+ * (FMU state copies and their one format); api_common.c holds what the FMI 2.0 and
+ * 3.0 layers (fmi2.c, fmi3.c) share, each layer only translating its API's types and
+ * callbacks.
  */
 #ifndef TRACTION_INSTANCE_H
 #define TRACTION_INSTANCE_H
@@ -27,11 +31,12 @@ typedef enum {
 
 typedef enum { KIND_ME, KIND_CS } Kind;
 
-/* Everything fmi*SetFMUstate restores. */
+/* One instance's state: everything fmi*SetFMUstate restores (fmu_state.c). The
+ * orchestrator's Snapshot is another thing: the state of a whole system. */
 typedef struct {
     ModelData d;
     int dirty; /* inputs/parameters/states changed since the last model_calculate */
-} Snapshot;
+} InstanceState;
 
 typedef struct Instance Instance;
 typedef void (*LogFunction)(Instance *inst, Status status, const char *category, const char *message);
@@ -40,7 +45,7 @@ struct Instance {
     /* The library that created the instance while it is live (api_common.c; cleared
      * when it is freed): first, so checking a handle from elsewhere reads little. */
     const void *owner;
-    Snapshot s;
+    InstanceState s;
     Mode mode;
     Kind kind;
     int logging_on;
@@ -66,37 +71,31 @@ int core_check_mode(Instance *inst, const char *fn, int allowed);
 int core_check_array(Instance *inst, const char *fn, size_t n, const void *a, const char *what);
 int core_known_category(const char *category);
 
-/* get/set: look a variable up by value reference and type; check a value may be set
- * now (all values of a call are checked before any is stored: see the layers). */
-const VarInfo *core_lookup(Instance *inst, const char *fn, unsigned vr, VarType type);
-int core_check_set(Instance *inst, const char *fn, unsigned vr, VarType type, double value);
-void core_store(Instance *inst, unsigned vr, double value);
-double core_load(Instance *inst, unsigned vr);
-void core_update(Instance *inst);
-
-/* Input extrapolation: index of a Real input among the Real inputs (-1: vr is none);
- * its slope over the next steps (cleared when the input is set). */
-int core_real_input_index(unsigned vr);
-void core_set_input_slope(Instance *inst, unsigned vr, double slope);
-
 Status core_enter_initialization(Instance *inst, double start_time);
 Status core_exit_initialization(Instance *inst);
-Status core_do_step(Instance *inst, double t, double h);
 
-/* Model Exchange */
-Status core_new_discrete_states(Instance *inst, int *states_changed, int *next_defined, double *next_time);
-Status core_set_time(Instance *inst, double time);
-Status core_set_states(Instance *inst, const double x[], size_t nx);
-Status core_get_states(Instance *inst, double x[], size_t nx);
-Status core_get_derivatives(Instance *inst, double dx[], size_t nx);
-Status core_get_event_indicators(Instance *inst, double z[], size_t nz);
-Status core_get_nominals(Instance *inst, double x[], size_t nx);
-Status core_completed_integrator_step(Instance *inst);
+/* Bring outputs and derivatives up to date with the inputs (during initialization,
+ * the initialization values first). */
+void core_update(Instance *inst);
 
-/* FMU state: the layer allocates sizeof(Snapshot); these copy and serialize. */
-size_t core_serialized_size(void);
-Status core_serialize(Instance *inst, const Snapshot *state, unsigned char *bytes, size_t size);
-Status core_deserialize(Instance *inst, const unsigned char *bytes, size_t size, Snapshot *state);
-void core_restore(Instance *inst, const Snapshot *state);
+/* ---- at an accepted point (cosim.c, model_exchange.c) ----------------------------- */
+
+/* A time event less than this from a point [s] is at that point: the round-off of
+ * adding sub-steps up, far below the event location's tolerance (cosim.c). */
+#define TIME_EVENT_ROUNDOFF 1e-12
+
+/* Has the model's time event (d->next_event_time) come at d->time? */
+static inline int core_time_event_due(const ModelData *d) {
+    return d->time >= d->next_event_time - TIME_EVENT_ROUNDOFF;
+}
+
+/* The indicators at an accepted point become the reference of the next sign check.
+ * z_before (or NULL): the indicators just before the event at this point (instance.c
+ * says why). */
+void core_store_indicators(ModelData *d, const double *z_before);
+
+/* Every Real variable finite; logs the first that is not, saying why it can be (`why`). */
+int core_values_finite(Instance *inst, const char *why);
+#define STEP_REJECTED "the step was rejected (try a smaller solver_step)"
 
 #endif

@@ -187,16 +187,4 @@ const char *model_validate(const ModelData *m, ValueReference vr, double value, 
  * NULL when the model can go on from the state, otherwise writes why into msg. */
 const char *model_check_state(const ModelData *m, const ModelData *initialized, char *msg, size_t n);
 
-/* ---- provided by the framework (solver.c) --------------------------------------- */
-
-/* One fixed Dormand-Prince 5(4) step of length h, 5th-order solution (ode5).
- * derivatives_current: m's derivative fields already hold f at m->time and the
- * present states and inputs (model_calculate ran since the last change), so the first
- * stage is taken from them instead of being evaluated again (first same as last). */
-void solver_dopri5_step(ModelData *m, double h, bool derivatives_current);
-
-/* The Real inputs at m->time on their lines from the doStep's start (nothing when no
- * slope is set); called before every model_calculate inside a step (instance.c). */
-void core_inputs_at_time(ModelData *m);
-
 #endif

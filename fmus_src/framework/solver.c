@@ -1,7 +1,6 @@
 /* Fixed-step Dormand-Prince 5(4) (Simulink's ode5), used by the Co-Simulation
- * interface. The paper ran its model with ode5 (section 3). Works in place on the
- * state fields of ModelData; scratch lives on the stack (no allocation). */
-#include "model.h"
+ * interface (solver.h). */
+#include "solver.h"
 
 /* Butcher tableau of Dormand & Prince (1980), 5th-order weights. */
 static const double C2 = 1.0 / 5, C3 = 3.0 / 10, C4 = 4.0 / 5, C5 = 8.0 / 9;
@@ -15,9 +14,8 @@ static const double A61 = 9017.0 / 3168, A62 = -355.0 / 33, A63 = 46732.0 / 5247
 static const double B1 = 35.0 / 384, B3 = 500.0 / 1113, B4 = 125.0 / 192,
                     B5 = -2187.0 / 6784, B6 = 11.0 / 84;
 
-static void load_derivatives(ModelData *m, double k[]) {
-    core_inputs_at_time(m); /* extrapolated inputs at this stage's time */
-    model_calculate(m);
+static void load_derivatives(ModelData *m, double k[], RightHandSide f, void *context) {
+    f(m, context);
     for (int i = 0; i < NX; i++) k[i] = REAL_AT(m, DERIVATIVE_OFFSET[i]);
 }
 
@@ -25,7 +23,7 @@ static void set_states(ModelData *m, const double x[]) {
     for (int i = 0; i < NX; i++) REAL_AT(m, STATE_OFFSET[i]) = x[i];
 }
 
-void solver_dopri5_step(ModelData *m, double h, bool derivatives_current) {
+void solver_dopri5_step(ModelData *m, double h, bool derivatives_current, RightHandSide f, void *context) {
     enum { N = NX > 0 ? NX : 1 };
     double x0[N], xs[N], k1[N], k2[N], k3[N], k4[N], k5[N], k6[N];
     const double t0 = m->time;
@@ -38,19 +36,19 @@ void solver_dopri5_step(ModelData *m, double h, bool derivatives_current) {
     if (derivatives_current)
         for (i = 0; i < NX; i++) k1[i] = REAL_AT(m, DERIVATIVE_OFFSET[i]);
     else
-        load_derivatives(m, k1);
+        load_derivatives(m, k1, f, context);
     for (i = 0; i < NX; i++) xs[i] = x0[i] + h * A21 * k1[i];
-    m->time = t0 + C2 * h; set_states(m, xs); load_derivatives(m, k2);
+    m->time = t0 + C2 * h; set_states(m, xs); load_derivatives(m, k2, f, context);
     for (i = 0; i < NX; i++) xs[i] = x0[i] + h * (A31 * k1[i] + A32 * k2[i]);
-    m->time = t0 + C3 * h; set_states(m, xs); load_derivatives(m, k3);
+    m->time = t0 + C3 * h; set_states(m, xs); load_derivatives(m, k3, f, context);
     for (i = 0; i < NX; i++) xs[i] = x0[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
-    m->time = t0 + C4 * h; set_states(m, xs); load_derivatives(m, k4);
+    m->time = t0 + C4 * h; set_states(m, xs); load_derivatives(m, k4, f, context);
     for (i = 0; i < NX; i++)
         xs[i] = x0[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
-    m->time = t0 + C5 * h; set_states(m, xs); load_derivatives(m, k5);
+    m->time = t0 + C5 * h; set_states(m, xs); load_derivatives(m, k5, f, context);
     for (i = 0; i < NX; i++)
         xs[i] = x0[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
-    m->time = t0 + h; set_states(m, xs); load_derivatives(m, k6);
+    m->time = t0 + h; set_states(m, xs); load_derivatives(m, k6, f, context);
     for (i = 0; i < NX; i++)
         xs[i] = x0[i] + h * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i]);
     set_states(m, xs);
