@@ -97,6 +97,27 @@ def test_l1_c_ringing_after_load_step(path):
     assert v[-1] == pytest.approx(U - R1 * i_load, abs=0.05)
 
 
+def test_cosimulation_solver_is_fifth_order(path):
+    """The Co-Simulation interface integrates with Dormand-Prince 5(4), the paper's
+    ode5 (section 3): on the linear L1-C circuit after a 200 A load step, one doStep
+    of 20 ms with solver steps h, h/2, h/4 misses the exact solution by errors that
+    shrink 2^5 = 32 times per halving (observed order log2(e(h)/e(h/2)) near 5), in
+    v_dc and in i_line. A wrong coefficient of the Butcher tableau leaves a method of
+    lower order, which this tells apart."""
+    i_load, stop = 200.0, 0.02
+    i_exp, v_exp = _lc_step_response(np.array([stop]), i_load)
+    errors = {"v_dc": [], "i_line": []}
+    for h in (5e-4, 2.5e-4, 1.25e-4):   # omega_0 h = 0.12 to 0.03, errors far above round-off
+        r = sim(path, stop, step=stop, start={"v_dc_start": U, "solver_step": h},
+                inputs={"i_load_1": i_load / 2, "i_load_2": i_load / 2})
+        assert r["time"][-1] == pytest.approx(stop)
+        errors["v_dc"].append(abs(r["v_dc"][-1] - v_exp[0]))
+        errors["i_line"].append(abs(r["i_line"][-1] - i_exp[0]))
+    for name, e in errors.items():
+        orders = [np.log2(a / b) for a, b in zip(e, e[1:])]
+        assert all(4.6 < p < 5.4 for p in orders), f"{name}: errors {e}, observed orders {orders}"
+
+
 def test_receptive_line_takes_regenerated_current(path):
     """Braking current of 300 A returns into the line: v_dc = U + R1*300, energy
     returned grows at U*300 W."""

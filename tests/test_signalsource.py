@@ -165,6 +165,33 @@ def test_model_exchange_events_match_cosimulation(source):
     assert np.max(np.abs(cs["y3"] - me["y3"][idx])) < 0.03
 
 
+def test_cosimulation_locates_a_state_event_inside_a_step(source, capsys):
+    """Co-Simulation handles a state event where it happens, not at a step's end: x
+    moves on the line x = x0 + slope t given by SetRealInputDerivatives
+    (canInterpolateInputs), so a position step table reaches breakpoint x_k at
+    t_k = (x_k - x0) / slope, inside a step of 0.1 s taken as one sub-step (SignalSource
+    has no continuous states). The event is located by bisection: the event time the
+    FMU logs lies within the framework's bracket of 1e-10 s of t_k."""
+    xs, ys = [0.0, 30.0, 70.0], [0.0, 2.0, -1.0]
+    x0, slope, h = 10.0, 400.0, 0.1
+    s = start(source, table(1, xs, ys, axis=1, interpolation=1), x=x0)
+    s.setDebugLogging(True, ["logEvents"])
+    s.setRealInputDerivatives([source.vr("x")], [1], [slope])
+    capsys.readouterr()
+    after = []
+    for k in range(2):
+        s.doStep(k * h, h)
+        after.append(s.getReal([source.vr("y1")])[0])
+    logged = [float(line.split("event at t=")[1]) for line in capsys.readouterr().out.splitlines()
+              if "event at t=" in line]
+    expected = [(x - x0) / slope for x in xs[1:]]   # 0.05 s and 0.15 s
+    assert len(logged) == 2, logged
+    for t_event, t_k in zip(logged, expected):
+        assert abs(t_event - t_k) <= 1e-10, f"event at t={t_event!r}, x reaches its breakpoint at t={t_k!r}"
+    assert after == ys[1:]
+    s.terminate(); s.freeInstance()
+
+
 def test_unsorted_breakpoints_are_rejected(source, capsys):
     s = source.slave()
     s.instantiate()

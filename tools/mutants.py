@@ -241,4 +241,26 @@ MUTANTS = [
         "return (int)y;",
         ("tests/test_signalsource.py",),
         "SignalSource's Integer outputs truncate instead of rounding to the nearest"),
+    # -- the FMU framework (fmus_src/framework): the solver, the event location, the state check --
+    Mutant(
+        "framework-ode5-tableau-a52", "fmus_src/framework/solver.c",
+        "A52 = -25360.0 / 2187,",
+        "A52 = -25360.0 / 2178,",
+        ("tests/test_powersupply.py::test_cosimulation_solver_is_fifth_order",),
+        "a mistyped Dormand-Prince coefficient (a52 = -25360/2178): the Co-Simulation solver is no longer 5th order"),
+    Mutant(
+        "framework-event-bisection-inverted", "fmus_src/framework/cosim.c",
+        """                if (indicators_crossed(d, z)) hi = mid;
+                else lo = mid;""",
+        """                if (indicators_crossed(d, z)) lo = mid;
+                else hi = mid;""",
+        ("tests/test_signalsource.py::test_cosimulation_locates_a_state_event_inside_a_step",),
+        "the Co-Simulation event bisection keeps the wrong half: a state event is handled at a sub-step's end or start"),
+    Mutant(
+        "framework-state-magic-unchecked", "fmus_src/framework/fmu_state.c",
+        "if (h.magic != STATE_MAGIC) {",
+        "if (0) {",
+        ("tests/test_fmu_conformance.py",),
+        "DeSerializeFMUstate accepts bytes without the state tag (magic number)",
+        keyword="deserialize_rejects_foreign_bytes"),
 ]
