@@ -11,8 +11,9 @@
 
 /*
  * The format of an FMU state, the same in memory and serialized: the serialized bytes
- * are the state in memory byte for byte (native byte order and alignment: the GUID
- * names one build, and a build one platform).
+ * are the state in memory byte for byte, in native byte order and alignment (the size
+ * and GUID checks make sure the reader was built from the same sources, with the same
+ * layout).
  *
  *   header (StateHeader, 64 bytes, the same layout in every model of these FMUs, so
  *   the header of any of their states can be read whatever its model)
