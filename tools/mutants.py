@@ -279,21 +279,34 @@ MUTANTS = [
         "framework-ode5-tableau-a52", "fmus_src/framework/solver.c",
         "A52 = -25360.0 / 2187,",
         "A52 = -25360.0 / 2178,",
-        ("tests/test_powersupply.py::test_cosimulation_solver_is_fifth_order",),
+        ("tests/fmus/test_powersupply.py::test_cosimulation_solver_is_fifth_order",),
         "a mistyped Dormand-Prince coefficient (a52 = -25360/2178): the Co-Simulation solver is no longer 5th order"),
     Mutant(
         "framework-event-bisection-inverted", "fmus_src/framework/cosim.c",
-        """                if (indicators_crossed(d, z)) hi = mid;
+        """                if (core_indicators_crossed(d, z)) hi = mid;
                 else lo = mid;""",
-        """                if (indicators_crossed(d, z)) lo = mid;
+        """                if (core_indicators_crossed(d, z)) lo = mid;
                 else hi = mid;""",
-        ("tests/test_signalsource.py::test_cosimulation_locates_a_state_event_inside_a_step",),
+        ("tests/fmus/test_signalsource.py::test_cosimulation_locates_a_state_event_inside_a_step",),
         "the Co-Simulation event bisection keeps the wrong half: a state event is handled at a sub-step's end or start"),
     Mutant(
         "framework-state-magic-unchecked", "fmus_src/framework/fmu_state.c",
         "if (h.magic != STATE_MAGIC) {",
         "if (0) {",
-        ("tests/test_fmu_conformance.py",),
+        ("tests/fmus/test_fmu_conformance.py",),
         "DeSerializeFMUstate accepts bytes without the state tag (magic number)",
         keyword="deserialize_rejects_foreign_bytes"),
+    # -- Model Exchange in an importer's plain integrator (docs/design.md, decision 28) --
+    Mutant(
+        "motorgroup-conduction-indicator-at-zero", "fmus_src/MotorGroup/model.c",
+        "z[4] = s->conducting ? m->i_a + CONDUCTION_OFF_CURRENT : m->v_drive - CONDUCTION_ON_VOLTAGE;",
+        "z[4] = s->conducting ? m->i_a : m->v_drive;",
+        ("tests/interop/test_me_plain_integrator.py::test_no_event_indicator_rests_at_zero",),
+        "MotorGroup's conduction indicator sits at exactly 0 at standstill, where a root finder switches it off"),
+    Mutant(
+        "framework-completed-step-never-asks-for-an-event", "fmus_src/framework/model_exchange.c",
+        "*enter_event_mode = core_indicators_crossed(&inst->s.d, z);",
+        "*enter_event_mode = 0 * core_indicators_crossed(&inst->s.d, z);",
+        ("tests/interop/test_me_plain_integrator.py::test_an_input_that_moves_an_indicator_across_zero_asks_for_event_mode",),
+        "CompletedIntegratorStep never asks for event mode: a switch an input causes is missed by a plain integrator"),
 ]
