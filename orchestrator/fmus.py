@@ -13,11 +13,15 @@ from pathlib import Path
 
 #: Model identifiers of the FMUs this package builds (docs/design.md#interface-contract).
 MODEL_IDENTIFIERS = ("PowerSupply", "MotorGroup", "VehicleDynamics", "SlipController")
+#: Line-operation FMUs of the interface contract (docs/design.md#interface-contract), one
+#: per train on a line, not part of a single train's set: ``Driver`` gives a train its
+#: ``v_ref`` from the itinerary and the speed limits.
+OPERATION_IDENTIFIERS = ("Driver",)
 #: Utility FMUs built alongside them (not part of the interface contract):
 #: ``SignalSource`` carries a scenario's signal tables into an SSP (orchestrator.ssp.writer).
 UTILITY_IDENTIFIERS = ("SignalSource",)
 #: Every FMU this package builds.
-ALL_IDENTIFIERS = MODEL_IDENTIFIERS + UTILITY_IDENTIFIERS
+ALL_IDENTIFIERS = MODEL_IDENTIFIERS + OPERATION_IDENTIFIERS + UTILITY_IDENTIFIERS
 
 
 class FMUNotFoundError(FileNotFoundError):
@@ -48,7 +52,7 @@ FMI_VERSIONS = (2, 3)
 
 def fmu_path(model_identifier: str, fmi_version: int = 2) -> Path:
     """Path of the built-in FMU with this model identifier (e.g. ``"MotorGroup"``,
-    or the utility ``"SignalSource"``), as an FMI 2.0 (default) or FMI 3.0 archive."""
+    ``"Driver"`` or the utility ``"SignalSource"``), as an FMI 2.0 (default) or FMI 3.0 archive."""
     if model_identifier not in ALL_IDENTIFIERS:
         raise KeyError(
             f"unknown built-in FMU {model_identifier!r}; built-in FMUs are "
@@ -75,7 +79,7 @@ def fmu_paths(fmi_version: int = 2) -> dict[str, Path]:
 def copy_fmus(dest: str | os.PathLike, models: list[str] | None = None,
               fmi_version: int = 2) -> list[Path]:
     """Copy built-in FMUs into ``dest`` (created if needed); returns the new paths.
-    Default: the four contract FMUs; name ``"SignalSource"`` to copy it too."""
+    Default: the four contract FMUs; name ``"Driver"`` or ``"SignalSource"`` to copy it too."""
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     out = []
