@@ -25,6 +25,7 @@
 #include "model.h"
 
 #define POWER_LIMIT_OMEGA_MIN 1.0 /* rad/s: speed floor of the power limit power_max/omega_m */
+#define DRIVE_GIVES_NOTHING 1e-3 /* N.m: a torque_max at or below this is a drive that can give no torque now */
 
 static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 static double sgn(double x) { return (x > 0) - (x < 0); }
@@ -111,8 +112,13 @@ static void profile_tracking(ModelData *m, int slip_guard) {
      * (electric braking limit) plus the mechanical brake's f_brake_max. */
     t_sat = clamp(t_dem, -m->torque_max - m->f_brake_max / t_to_f, m->torque_max);
     m->torque_demand = t_dem;
-    /* The request to the drive: the demand within what it can give now. */
-    m->torque_ref = clamp(t_sat, -m->torque_max, m->torque_max);
+    /* The request to the drive: the demand within what it can give now. A drive that
+     * can give nothing now (torque_max = 0: its field still set for braking at
+     * standstill, after a stop) gets the traction demand as it is, so that it reverses
+     * its field back to motoring (decision 22); clamped to 0 it would never see a
+     * traction request and the train could not start again (docs/design.md, decision 28). */
+    m->torque_ref = (t_sat > 0.0 && m->torque_max <= DRIVE_GIVES_NOTHING) ? t_dem
+                                                                          : clamp(t_sat, -m->torque_max, m->torque_max);
     t_applied = t_sat;
     m->f_brake_ref = 0.0;
     if (t_sat < 0.0) {
