@@ -2,7 +2,7 @@
 shared by the conformance tests. Chosen so every model moves through its dynamics
 within a short stop time: pre-charge in PowerSupply, current and field loops in
 MotorGroup, slip and resistance in VehicleDynamics, the traction loop in
-SlipController, linear and step tables (time events) in SignalSource."""
+SlipController, a timetabled departure and acceleration in Driver, linear and step tables (time events) in SignalSource."""
 from __future__ import annotations
 
 import ctypes
@@ -50,6 +50,16 @@ EXERCISES = {
         start_values={"x_vw1": -0.5},
         inputs={"v_ref": 6.0, "v": 5.0, "omega_w": 5.0 / 0.34, "torque_max": 3000.0, "rail_condition": 0},
         outputs=("torque_ref", "a_ref", "a_meas", "lambda_opt", "slip_error"),
+    ),
+    # standing at stop 1 (x = 0, v = 0 within its window), the timetabled departure a
+    # time event off the communication grid, then the acceleration ramp towards the
+    # 10 m/s limit (v_ref rises at a_accel = 1 m/s2 for 1.5 s)
+    "Driver": Exercise(
+        stop_time=2.0, step=1e-3,
+        start_values={"n_stops": 2, "stop1_x": 0.0, "stop1_dwell": 0.2, "stop1_departure": 0.5005,
+                      "stop2_x": 500.0, "stop2_departure": 100.0, "limit1_v": 10.0},
+        inputs={"x": 0.0, "v": 0.0},
+        outputs=("v_ref", "v_accel"),
     ),
     # channel 1 a linear time table, channel 2 a step time table with breakpoints off
     # the communication grid (time events inside a step), channel 3 a step table over
