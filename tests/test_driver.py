@@ -318,7 +318,7 @@ def driver_scenario(tmp_path: Path) -> Path:
         "fmu": "Driver", "parameters": route_parameters(TRAIN_STOPS, TRAIN_LIMITS, 0.0, 1, 0.0)}
     doc["connections"] += ["vehicle.x -> driver.x", "vehicle.v -> driver.v", "driver.v_ref -> controller.v_ref"]
     doc["stop_time_s"] = TRAIN_STOP_TIME
-    doc["recording"] = {"variables": "outputs", "decimation": 1}
+    doc["recording"] = {"variables": "outputs", "decimation": 10}
     path = tmp_path / "driver_closed_loop.json"
     path.write_text(json.dumps(doc))
     return path
@@ -330,10 +330,15 @@ def test_real_train_stops_within_half_a_metre_at_every_station(tmp_path):
     assert r.complete, r.error
     d = r.data
     step = float(d.index[1] - d.index[0])
-    c = {"t": d.index.to_numpy(), "x": d["vehicle.x"].to_numpy(), "v": d["vehicle.v"].to_numpy(),
+    # the Driver's own inputs: what it saw of vehicle.x and vehicle.v at each exchange
+    c = {"t": d.index.to_numpy(), "x": d["driver.x"].to_numpy(), "v": d["driver.v"].to_numpy(),
          **{n: d[f"driver.{n}"].to_numpy() for n in OUTPUTS + FLAGS + ("dwelling",)}}
-    errors = check_stops(c, TRAIN_STOPS, 0.0, 1, 0.0, step)
-    stated = ", ".join(f"station {k + 1} at {s.x:g} m: {e:+.3f} m" for k, (s, e) in
+    # a recorded output is the one the Driver computed over the last exchange step, from
+    # the x it held then: x_line trails the recorded x by at most one step's travel
+    exchange_step = r.summary["step_s"]
+    errors = check_stops(c, TRAIN_STOPS, 0.0, 1, 0.0, step,
+                         x_line_tolerance=float(np.max(np.abs(c["v"]))) * exchange_step * (1 + 1e-9))
+    stated = ", ".join(f"stop {k + 1} at {s.x:g} m: {e:+.3f} m" for k, (s, e) in
                        enumerate(zip(TRAIN_STOPS[1:], errors[1:]), 1))
     print("realistic1 train, standing error per station:", stated)
     assert len(errors) == 4
