@@ -66,46 +66,55 @@ def point_mass_accel(v_ref: float, v: float) -> float:
     return float(np.clip((v_ref - v) / TAU, -A_MAX, A_MAX))
 
 
-def record_row(t, x, v, reals, ints, dwelling):
-    return (t, x, v, *reals, *ints, dwelling)
+class Recorder:
+    """Rows (t, x, v, OUTPUTS..., FLAGS..., dwelling) read from an initialized instance."""
+
+    def __init__(self, fmu: Loaded, instance, params: dict):
+        instance.instantiate()
+        instance.setupExperiment(startTime=0.0)
+        instance.enterInitializationMode()
+        fmu.set_values(instance, params)
+        instance.exitInitializationMode()
+        self.instance = instance
+        self.vr_in = [fmu.vr("x"), fmu.vr("v")]
+        self.vr_out = [fmu.vr(n) for n in OUTPUTS]
+        self.vr_int = [fmu.vr(n) for n in FLAGS]
+        self.vr_dwelling = [fmu.vr("dwelling")]
+        self.rows = []
+
+    def record(self, t: float, x: float, v: float) -> list[float]:
+        i = self.instance
+        reals = i.getReal(self.vr_out)
+        self.rows.append((t, x, v, *reals, *i.getInteger(self.vr_int), i.getBoolean(self.vr_dwelling)[0]))
+        return reals
+
+    def finish(self) -> np.ndarray:
+        self.instance.terminate()
+        self.instance.freeInstance()
+        return np.array(self.rows)
 
 
 def run_cs(fmu: Loaded, params: dict) -> np.ndarray:
-    s = fmu.slave()
-    s.instantiate()
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    fmu.set_values(s, params)
-    s.exitInitializationMode()
-    vr_in = [fmu.vr("x"), fmu.vr("v")]
-    vr_out = [fmu.vr(n) for n in OUTPUTS]
-    vr_int = [fmu.vr(n) for n in FLAGS]
-    vr_dw = [fmu.vr("dwelling")]
+    rec = Recorder(fmu, fmu.slave(), params)
+    s = rec.instance
     x = v = t = 0.0
-    rows = [record_row(t, x, v, s.getReal(vr_out), s.getInteger(vr_int), s.getBoolean(vr_dw)[0])]
+    rec.record(t, x, v)
     while t < STOP_TIME - 1e-9:
-        s.setReal(vr_in, [x, v])
+        s.setReal(rec.vr_in, [x, v])
         s.doStep(t, H)
         t += H
-        reals = s.getReal(vr_out)
         # recorded with the inputs the step held (the outputs at t follow from them)
-        rows.append(record_row(t, x, v, reals, s.getInteger(vr_int), s.getBoolean(vr_dw)[0]))
-        v += point_mass_accel(reals[0], v) * H
+        v_ref = rec.record(t, x, v)[0]
+        v += point_mass_accel(v_ref, v) * H
         x += v * H
-    s.terminate()
-    s.freeInstance()
-    return np.array(rows)
+    return rec.finish()
 
 
 def run_me(fmu: Loaded, params: dict) -> np.ndarray:
     """A plain fixed-step ME importer: explicit Euler, events where an indicator
     changes sign between steps or a time event falls due, no root location."""
-    m = fmu.model()
-    m.instantiate()
-    m.setupExperiment(startTime=0.0)
-    m.enterInitializationMode()
-    fmu.set_values(m, params)
-    m.exitInitializationMode()
+    rec = Recorder(fmu, fmu.model(), params)
+    m = rec.instance
 
     def event_iteration():
         while True:
@@ -120,22 +129,17 @@ def run_me(fmu: Loaded, params: dict) -> np.ndarray:
     p = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
     m.getContinuousStates(p(xs), nx)
     m.getEventIndicators(p(z_prev), nz)
-    vr_in = [fmu.vr("x"), fmu.vr("v")]
-    vr_out = [fmu.vr(n) for n in OUTPUTS]
-    vr_int = [fmu.vr(n) for n in FLAGS]
-    vr_dw = [fmu.vr("dwelling")]
     x = v = t = 0.0
-    rows = [record_row(t, x, v, m.getReal(vr_out), m.getInteger(vr_int), m.getBoolean(vr_dw)[0])]
+    v_ref = rec.record(t, x, v)[0]
     while t < STOP_TIME - 1e-9:
         h = min(H, next_time - t) if next_time > t else H
         m.getDerivatives(p(der), nx)
-        v_ref = m.getReal(vr_out[:1])[0]
         xs += h * der
         v += point_mass_accel(v_ref, v) * h
         x += v * h
         t += h
         m.setTime(t)
-        m.setReal(vr_in, [x, v])
+        m.setReal(rec.vr_in, [x, v])
         m.setContinuousStates(p(xs), nx)
         m.getEventIndicators(p(z), nz)
         m.completedIntegratorStep()
@@ -146,10 +150,8 @@ def run_me(fmu: Loaded, params: dict) -> np.ndarray:
             m.getContinuousStates(p(xs), nx)
             m.getEventIndicators(p(z), nz)
         z_prev[:] = z
-        rows.append(record_row(t, x, v, m.getReal(vr_out), m.getInteger(vr_int), m.getBoolean(vr_dw)[0]))
-    m.terminate()
-    m.freeInstance()
-    return np.array(rows)
+        v_ref = rec.record(t, x, v)[0]
+    return rec.finish()
 
 
 COLUMNS = ("t", "x", "v") + OUTPUTS + FLAGS + ("dwelling",)
