@@ -490,6 +490,23 @@ def test_traction_limited_by_torque_max(fmu):
     assert np.max(v) < 3.3
 
 
+def test_traction_demand_reaches_a_drive_that_can_give_nothing_now(fmu):
+    """At standstill after an electric stop the drive's field is still set for braking:
+    it can give no torque (torque_max = 0) until it sees a traction request and reverses
+    its field (docs/design.md, decisions 22 and 28). The request is then the demand
+    itself, not 0; a drive that can give some torque still gets the demand within it."""
+    for tmax in (0.0, 100.0):
+        c = Controller(fmu, inputs={"v_ref": 1.0, "v": 0.0, "omega_w": 0.0, "torque_max": tmax})
+        for _ in range(500):
+            c.step(1e-3)
+        demand, request = c.get("torque_demand"), c.get("torque_ref")
+        # the demand: at least the mass feedforward of the acceleration asked
+        assert demand > M_LOOP * R0 / (2 * NG) * 0.5 * c.get("a_ref")
+        assert request == (demand if tmax == 0.0 else tmax)
+        assert c.get("f_brake_ref") == 0.0
+        c.close()
+
+
 # ---- bad input ---------------------------------------------------------------------------
 def _init_fails(fmu, params, inputs=None):
     with pytest.raises(FMICallException):

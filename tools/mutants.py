@@ -222,6 +222,25 @@ MUTANTS = [
         "double mu = p->a1 * (1.0 - exp(-p->a2 * s)) + p->a3 * s;",
         ("tests/test_vehicledynamics.py", "tests/test_slipcontroller.py"),
         "the Burckhardt curve's linear term added instead of subtracted (Eq 12; VehicleDynamics and SlipController)"),
+    # -- Driver --------------------------------------------------------------------------
+    Mutant(
+        "driver-departs-before-the-timetable", "fmus_src/Driver/model.c",
+        "m->departure_time = fmax(stop_departure(m, k), earliest);",
+        "m->departure_time = earliest;",
+        ("tests/test_driver.py",),
+        "the Driver leaves as soon as its dwell is over, before the timetabled departure", "point_mass"),
+    Mutant(
+        "driver-turnback-keeps-direction", "fmus_src/Driver/model.c",
+        "m->travel_direction = -m->travel_direction;",
+        "m->travel_direction = m->travel_direction;",
+        ("tests/test_driver.py",),
+        "the Driver does not reverse at a terminus: x_line runs on past it", "point_mass"),
+    Mutant(
+        "driver-arrival-ignores-speed", "fmus_src/Driver/model.c",
+        "fabs(m->v) - m->v_stop);",
+        "-1.0);",
+        ("tests/test_driver.py",),
+        "the Driver declares the arrival on entering the stop window while the train still moves", "point_mass"),
     # -- SignalSource -------------------------------------------------------------------
     Mutant(
         "signalsource-linear-as-step", "fmus_src/SignalSource/model.c",

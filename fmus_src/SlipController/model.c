@@ -117,7 +117,7 @@ static void profile_tracking(ModelData *m, int slip_guard) {
      * standstill, after a stop) gets the traction demand as it is, so that it reverses
      * its field back to motoring (decision 22); clamped to 0 it would never see a
      * traction request and the train could not start again (docs/design.md, decision 28). */
-    m->torque_ref = (t_sat > 0.0 && m->torque_max <= DRIVE_GIVES_NOTHING) ? t_dem
+    m->torque_ref = (t_dem > 0.0 && m->torque_max <= DRIVE_GIVES_NOTHING) ? t_dem
                                                                           : clamp(t_sat, -m->torque_max, m->torque_max);
     t_applied = t_sat;
     m->f_brake_ref = 0.0;
