@@ -26,6 +26,8 @@ STOPPING_TOLERANCE = 0.5  # m: the stopping accuracy asked of a driver at every 
 V_STOP = 0.1              # m/s: the Driver's default arrival speed (v_stop)
 STOP_WINDOW = 0.5         # m: its default arrival window (stop_window)
 A_ACCEL = 1.0             # m/s2: its default comfort acceleration (a_accel)
+V_LEAD = 0.3              # m/s: its default lead of the ramp over the train (v_lead)
+KP_V = 1.0                # 1/s: the SlipController's default speed-error gain (kp_v)
 
 
 @dataclass
@@ -350,3 +352,6 @@ def test_real_train_stops_within_half_a_metre_at_every_station(tmp_path):
         assert np.all(np.abs(c["v"][settled]) < 1e-3)
     # the line's real train ran at its limit in between (it is not creeping)
     assert d["vehicle.v"].max() == pytest.approx(TRAIN_LIMITS[0][1], abs=0.2)
+    # comfort: after each stop the field reverses before the drive gives torque; the
+    # train catches up asked at most a_accel + kp_v*v_lead, not at a_ref_max (1.5 m/s2)
+    assert d["vehicle.a"].max() <= A_ACCEL + KP_V * V_LEAD

@@ -5,7 +5,14 @@
  *                         sqrt(v_beyond^2 + 2 b d_k)   for each lower limit ahead, d_k away,
  *                         v_stop_curve(d))             d: distance to the stopping point
  *   dwelling: v_cap = 0
- *   v_ref = max(0, min(v_accel, v_cap)),  dv_accel/dt = min(a_accel, (v_cap - v_accel)/tau_accel)
+ *   v_ref = max(0, min(v_accel, v_cap)),
+ *   dv_accel/dt = min(a_accel, (v_cap - v_accel)/tau_accel, LEAD_RATE*(|v| + v_lead - v_accel))
+ *
+ * The ramp stays within v_lead of the train: one held back (a field reversal before the
+ * drive gives torque, a drive at its power limit) catches up at about a_accel + kp_v*v_lead
+ * instead of at the SlipController's a_ref_max. The lead term binds only when the train
+ * falls behind: following the ramp within v_lead - a_accel/LEAD_RATE (0.2 m/s by
+ * default), the train is asked a_accel.
  *
  * The stop curve brakes at b down to v1 = b^2/(2 j), then eases the braking to 0 at the
  * constant jerk j over the last d1 = b^3/(6 j^2) (v = (j/2)(6 d/j)^(2/3)): the curve and
@@ -18,6 +25,11 @@
  * stop_window of the stopping point (or past it); from then on v_ref = 0 and the
  * SlipController's standstill hold keeps the train there. */
 #include "model.h"
+
+/* 1/s: rate at which the acceleration ramp falls back to v_lead ahead of a train held
+ * back; fast against the 1 Hz acceleration loop of the SlipController, so the ramp
+ * waits for the train instead of running away from it. */
+#define LEAD_RATE 10.0
 
 #define NSTOP DRIVER_MAX_STOPS
 #define NLIM DRIVER_MAX_LIMITS
@@ -172,7 +184,8 @@ void model_calculate(ModelData *m) {
         m->stop_error = m->in.error_held;
     }
     m->v_ref = fmax(0.0, fmin(m->v_accel, cap));
-    m->der_v_accel = fmin(m->a_accel, (cap - m->v_accel) / m->tau_accel);
+    m->der_v_accel = fmin(fmin(m->a_accel, (cap - m->v_accel) / m->tau_accel),
+                          LEAD_RATE * (fabs(m->v) + m->v_lead - m->v_accel));
 }
 
 void model_event_indicators(const ModelData *m, double z[]) {

@@ -23,10 +23,11 @@
 #define DRIVER_VARIABLES_H
 
 #define MODEL_DESCRIPTION "Train driver on a line: reference speed for the SlipController from the itinerary (up to 32 stops with stopping points, dwell and timetabled departures, turnback at a terminus) and the speed limits by position (up to 32 sections): comfort acceleration, cruise at the limit, jerk-limited comfort braking curve to each stopping point, dwell, departure on time or as soon as possible when late. Outputs the position along the line, the stop served, the delay and the stopping error."
-/* The only continuous state is the acceleration ramp v_accel, whose fastest pole is
- * -1/tau_accel = -1 1/s: ode5 at 10 ms is exact to 1e-12 per step. */
+/* The only continuous state is the acceleration ramp v_accel, whose fastest pole is its
+ * lead limit's -LEAD_RATE = -10 1/s (model.c): ode5 at 10 ms, |h*lambda| = 0.1, is
+ * exact to 1e-6 per step. */
 #define MODEL_SOLVER_STEP 1e-2
-#define MODEL_SOLVER_STEP_REASON ". Default 10 ms: the only pole is the acceleration ramp's -1/tau_accel = -1 1/s (|h*lambda| = 0.01)"
+#define MODEL_SOLVER_STEP_REASON ". Default 10 ms: the fastest pole is the acceleration ramp's lead limit, -10 1/s (|h*lambda| = 0.1)"
 #define MODEL_DEFAULT_STOP_TIME 60.0
 #define MODEL_DEFAULT_STEP_SIZE 1e-3
 
@@ -73,12 +74,13 @@
     X(T_REAL, b_brake, C_PARAMETER, V_FIXED, I_EXACT, 0.8, 0.01, 5, "m/s2", "Comfort service braking: the deceleration of the braking curves to stops and to lower speed limits (docs/design.md, decision 28)") \
     X(T_REAL, jerk_stop, C_PARAMETER, V_FIXED, I_EXACT, 0.5, 0.01, 10, "m/s3", "Jerk of the final part of a stop: the braking eases from b_brake to 0 at this rate, so the train halts without the stopping jolt (constant-jerk curve v = (jerk_stop/2)*(6*d/jerk_stop)^(2/3))") \
     X(T_REAL, tau_accel, C_PARAMETER, V_FIXED, I_EXACT, 1.0, 0.01, INF, "s", "Time constant with which the acceleration ramp v_accel settles on a speed limit it approaches from below (eases the end of an acceleration)") \
+    X(T_REAL, v_lead, C_PARAMETER, V_FIXED, I_EXACT, 0.3, 0.01, INF, "m/s", "Largest lead of the acceleration ramp over the train's speed: a train held back (a field reversal before it can move, a weak drive) is asked at most kp_v*v_lead more than a_accel when it catches up, instead of being driven at the SlipController's a_ref_max") \
     X(T_REAL, v_stop, C_PARAMETER, V_FIXED, I_EXACT, 0.1, 1e-4, INF, "m/s", "Arrival: the train counts as stopped when |v| falls to v_stop within the stop window (SlipController's standstill hold engages at v_hold = 0.1 m/s)") \
     X(T_REAL, stop_window, C_PARAMETER, V_FIXED, I_EXACT, 0.5, 1e-3, INF, "m", "Arrival: the train counts as stopped only when it is less than stop_window before the stopping point (or past it); stopped further before, it is led on to the stopping point") \
     DRIVER_FOR_32(DRIVER_STOP, X) \
     DRIVER_FOR_32(DRIVER_LIMIT, X) \
     /* ---- state ---- */ \
-    X(T_REAL, v_accel, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "m/s", "Acceleration ramp (state): rises at a_accel towards the speed the route allows now, settling on it with tau_accel; v_ref is the lower of the two") \
+    X(T_REAL, v_accel, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "m/s", "Acceleration ramp (state): rises at a_accel towards the speed the route allows now, settling on it with tau_accel, and no more than v_lead ahead of the train; v_ref is the lower of it and the allowed speed") \
     /* ---- outputs ---- */ \
     X(T_REAL, v_ref, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, 0, INF, "m/s", "Reference speed for the SlipController (connect controller.v_ref): 0 while dwelling") \
     X(T_REAL, x_line, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "m", "Position of the train along the line (for the network): x_line_start + direction*x, continuous through turnbacks") \
