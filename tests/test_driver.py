@@ -227,6 +227,11 @@ def check_stops(c: dict, stops: list[Stop], x_line_start: float, direction: int,
             continue
         least = stop.dwell + (0.0 if not turnback else max(0.0, turnback_time - stop.dwell))
         expected_departure = max(stop.departure, t_arr + least)
+        # the planned departure while dwelling: the same law on the Driver's arrival time
+        if k > 0:
+            assert abs(c["arrival_time"][first] - t_seen) <= step + 1e-9
+        assert c["departure_time"][first] == pytest.approx(
+            max(stop.departure, c["arrival_time"][first] + least), abs=1e-9)
         t_dep = c["t"][last + 1]
         assert abs(t_dep - expected_departure) <= step + 1e-9, \
             f"stop {k + 1}: departed at {t_dep} s, the timetable and dwell give {expected_departure} s"
