@@ -494,7 +494,8 @@ def test_traction_demand_reaches_a_drive_that_can_give_nothing_now(fmu):
     """At standstill after an electric stop the drive's field is still set for braking:
     it can give no torque (torque_max = 0) until it sees a traction request and reverses
     its field (docs/design.md, decisions 22 and 28). The request is then the demand
-    itself, not 0; a drive that can give some torque still gets the demand within it."""
+    itself, not 0, while the PI waits; a drive that can give some torque still gets the
+    demand within it."""
     for tmax in (0.0, 100.0):
         c = Controller(fmu, inputs={"v_ref": 1.0, "v": 0.0, "omega_w": 0.0, "torque_max": tmax})
         for _ in range(500):
@@ -504,6 +505,12 @@ def test_traction_demand_reaches_a_drive_that_can_give_nothing_now(fmu):
         assert demand > M_LOOP * R0 / (2 * NG) * 0.5 * c.get("a_ref")
         assert request == (demand if tmax == 0.0 else tmax)
         assert c.get("f_brake_ref") == 0.0
+        # the PI waits for a drive that cannot answer (no windup); against a limit it
+        # is held back by the anti-windup
+        if tmax == 0.0:
+            assert c.get("int_accel") == 0.0
+        else:
+            assert c.get("int_accel") < 0.0
         c.close()
 
 

@@ -94,6 +94,7 @@ static void profile_tracking(ModelData *m, int slip_guard) {
     const double k_t = torque_per_accel(m);          /* N.m per m/s2, per group */
     const double t_to_f = 2.0 * m->ng / m->r0;       /* per-group torque -> rim force */
     double e_a, t_dem, t_sat, t_applied;
+    int waiting; /* for a drive that can give nothing now */
 
     e_a = m->a_ref - m->a_meas;
 
@@ -116,9 +117,12 @@ static void profile_tracking(ModelData *m, int slip_guard) {
      * can give nothing now (torque_max = 0: its field still set for braking at
      * standstill, after a stop) gets the traction demand as it is, so that it reverses
      * its field back to motoring (decision 22); clamped to 0 it would never see a
-     * traction request and the train could not start again (docs/design.md, decision 28). */
-    m->torque_ref = (t_dem > 0.0 && m->torque_max <= DRIVE_GIVES_NOTHING) ? t_dem
-                                                                          : clamp(t_sat, -m->torque_max, m->torque_max);
+     * traction request and the train could not start again (docs/design.md, decision 28).
+     * Meanwhile the PI waits, its integral bled as at standstill: wound up against a
+     * drive that cannot answer, it would ask the full torque the moment the field is
+     * back and spin the wheels on wet rail. */
+    waiting = t_dem > 0.0 && m->torque_max <= DRIVE_GIVES_NOTHING;
+    m->torque_ref = waiting ? t_dem : clamp(t_sat, -m->torque_max, m->torque_max);
     t_applied = t_sat;
     m->f_brake_ref = 0.0;
     if (t_sat < 0.0) {
@@ -151,7 +155,7 @@ static void profile_tracking(ModelData *m, int slip_guard) {
         m->der_int_st = 0.0; /* idle */
     }
     /* Back-calculation anti-windup (against the effort electric plus mechanical give). */
-    m->der_int_accel = k_t * m->ki_a * e_a + m->k_aw * (t_applied - t_dem);
+    m->der_int_accel = waiting ? -m->k_aw * m->int_accel : k_t * m->ki_a * e_a + m->k_aw * (t_applied - t_dem);
 }
 
 static void slip_control(ModelData *m) {
