@@ -25,6 +25,7 @@
 #include "model.h"
 
 #define POWER_LIMIT_OMEGA_MIN 1.0 /* rad/s: speed floor of the power limit power_max/omega_m */
+#define DRIVE_GIVES_NOTHING 1e-3 /* N.m: a torque_max at or below this is a drive that can give no torque now */
 
 static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 static double sgn(double x) { return (x > 0) - (x < 0); }
@@ -93,6 +94,7 @@ static void profile_tracking(ModelData *m, int slip_guard) {
     const double k_t = torque_per_accel(m);          /* N.m per m/s2, per group */
     const double t_to_f = 2.0 * m->ng / m->r0;       /* per-group torque -> rim force */
     double e_a, t_dem, t_sat, t_applied;
+    int waiting; /* for a drive that can give nothing now */
 
     e_a = m->a_ref - m->a_meas;
 
@@ -111,8 +113,16 @@ static void profile_tracking(ModelData *m, int slip_guard) {
      * (electric braking limit) plus the mechanical brake's f_brake_max. */
     t_sat = clamp(t_dem, -m->torque_max - m->f_brake_max / t_to_f, m->torque_max);
     m->torque_demand = t_dem;
-    /* The request to the drive: the demand within what it can give now. */
-    m->torque_ref = clamp(t_sat, -m->torque_max, m->torque_max);
+    /* The request to the drive: the demand within what it can give now. A drive that
+     * can give nothing now (torque_max = 0: its field still set for braking at
+     * standstill, after a stop) gets the traction demand as it is, so that it reverses
+     * its field back to motoring (decision 22); clamped to 0 it would never see a
+     * traction request and the train could not start again (docs/design.md, decision 29).
+     * Meanwhile the PI waits, its integral bled as at standstill: wound up against a
+     * drive that cannot answer, it would ask the full torque the moment the field is
+     * back and spin the wheels on wet rail. */
+    waiting = t_dem > 0.0 && m->torque_max <= DRIVE_GIVES_NOTHING;
+    m->torque_ref = waiting ? t_dem : clamp(t_sat, -m->torque_max, m->torque_max);
     t_applied = t_sat;
     m->f_brake_ref = 0.0;
     if (t_sat < 0.0) {
@@ -145,7 +155,7 @@ static void profile_tracking(ModelData *m, int slip_guard) {
         m->der_int_st = 0.0; /* idle */
     }
     /* Back-calculation anti-windup (against the effort electric plus mechanical give). */
-    m->der_int_accel = k_t * m->ki_a * e_a + m->k_aw * (t_applied - t_dem);
+    m->der_int_accel = waiting ? -m->k_aw * m->int_accel : k_t * m->ki_a * e_a + m->k_aw * (t_applied - t_dem);
 }
 
 static void slip_control(ModelData *m) {
