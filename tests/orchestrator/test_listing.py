@@ -145,12 +145,12 @@ def test_an_unknown_name_is_a_clear_error(capsys, monkeypatch):
 
 @pytest.mark.parametrize("fmi_version", [2, 3])
 def test_fmus_without_names_covers_every_built_fmu(capsys, tmp_path, fmi_version):
-    """The help says "default: all": every archive in the package's FMU folder (the
-    four contract FMUs and SignalSource, which exported SSPs reference), printed and
-    copied byte for byte."""
+    """The help says "default: all": every archive in the package's FMU folder (every
+    identifier the package builds, SignalSource included, which exported SSPs
+    reference), printed and copied byte for byte."""
     folder = fmus.fmu_dir() if fmi_version == 2 else fmus.fmu_dir() / "fmi3"
     built = {p.stem: p for p in folder.glob("*.fmu")}
-    assert "SignalSource" in built and len(built) == 5, sorted(built)
+    assert "SignalSource" in built and sorted(built) == sorted(fmus.ALL_IDENTIFIERS), sorted(built)
 
     assert main(["fmus", "--fmi-version", str(fmi_version)]) == 0
     printed = dict(line.split("\t") for line in capsys.readouterr().out.splitlines())
