@@ -42,7 +42,7 @@ def document(scenario: str, stop_s: float, step_s: float, options: dict) -> dict
     doc = read_json(resolve_scenario_path(scenario))
     doc["stop_time_s"] = stop_s
     doc["algorithm"] = {**doc.get("algorithm", {}), "step_s": step_s, **options}
-    doc.setdefault("recording", {})["decimation"] = max(1, int(round(0.02 / step_s)))
+    doc["recording"] = {**doc.get("recording", {}), "interval_s": max(1, round(0.02 / step_s)) * step_s}
     return doc
 
 

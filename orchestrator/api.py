@@ -15,17 +15,14 @@ from pathlib import Path
 
 from .adapters import FmuFactory, InstanceFactory
 from .errors import ScenarioError
-from .master import Master
 from .preflight import check_in_fmus
-from .report import read_manifest, write_run_report
-from .results import Result, build_dataframe, run_summary, write_results
-from .exchange import build_layout
+from .results import Result
 from .scenario import Scenario, load_scenario, resolve_scenario_path, scenario_from_document
-from .snapshot import check_snapshot_fits, read_snapshot, snapshot_step
-from .ssp.reader import load_ssp, private_unpack_dir, remove_unpack_dir
-from .ssp.writer import write_ssp
 from .system import System, build_system, parameter_values
-from .traction.kpis import traction_kpis
+
+# The stepping, the table (pandas), the report (jinja2), the figures (matplotlib) and
+# the SSP reader and writer are imported by the functions that use them, so that
+# ``validate`` starts without them.
 
 log = logging.getLogger(__name__)
 
@@ -40,6 +37,8 @@ def load(scenario: str | Path | dict | Scenario, overrides: list[str] | dict | N
     if not isinstance(scenario, dict):
         path = resolve_scenario_path(scenario)
         if path.suffix.lower() == ".ssp":
+            from .ssp.reader import load_ssp, private_unpack_dir, remove_unpack_dir
+
             # a private folder per load, removed by release() (or at exit)
             unpack_dir = private_unpack_dir()
             try:
@@ -56,6 +55,10 @@ def load(scenario: str | Path | dict | Scenario, overrides: list[str] | dict | N
 
 def release(scenario: Scenario) -> None:
     """Remove the temporary folders a loaded scenario holds (an unpacked .ssp)."""
+    if not scenario.temporary_dirs:
+        return
+    from .ssp.reader import remove_unpack_dir
+
     for folder in scenario.temporary_dirs:
         remove_unpack_dir(folder)
     scenario.temporary_dirs.clear()
@@ -126,6 +129,8 @@ def remove_previous_run(out_dir: Path) -> None:
     """Remove the files an earlier run wrote into out_dir (listed in its run.json,
     and run.json itself), so the folder holds one run only. Files the run did not
     write, and anything outside the folder, are left alone."""
+    from .report import read_manifest
+
     manifest = read_manifest(out_dir)
     if manifest is None:
         return
@@ -136,10 +141,14 @@ def remove_previous_run(out_dir: Path) -> None:
             path.unlink()
 
 
-def _write_outputs(out_dir: Path, system: System, result: Result, df, summary, units, plots: bool, params) -> None:
+def _write_outputs(out_dir: Path, system: System, result: Result, df, summary, units, plots: bool, params,
+                   csv: bool) -> None:
+    from .report import write_run_report
+    from .results import write_results
+
     remove_previous_run(out_dir)
     result.out_dir = out_dir
-    result.files = write_results(out_dir, df, summary, units)
+    result.files = write_results(out_dir, df, summary, units, csv=csv)
     if plots and len(df) > 1:
         from .traction.figures import plot_all  # matplotlib only when drawing
         result.files += plot_all(df, out_dir, system.scenario, summary, params)
@@ -151,13 +160,14 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
         step_s: float | None = None, stop_time_s: float | None = None,
         plots: bool = True, progress: bool = False, timing: bool = False,
         fmu_logging: bool = False, engine: str = "native", snapshot_at_s: float | None = None,
-        snapshot_file: str | Path | None = None, from_snapshot: str | Path | None = None) -> Result:
+        snapshot_file: str | Path | None = None, from_snapshot: str | Path | None = None,
+        csv: bool = False) -> Result:
     """Run a scenario (a built-in name such as ``"paper1"``, a path, or a dict).
 
     Everything is checked first: a bad scenario (also one whose settings or signal
     values an FMU refuses, :func:`check_loadable`) or an output folder that cannot be
-    written raises ScenarioError and writes nothing. With ``out_dir``, the table (CSV,
-    Parquet), ``summary.json``, the plots and the report are written there, after the
+    written raises ScenarioError and writes nothing. With ``out_dir``, the table
+    (``results.parquet``, and ``results.csv`` with ``csv``), ``summary.json``, the plots and the report are written there, after the
     files of an earlier run in that folder are removed. A run that stops early (FMU
     error, NaN, Ctrl-C or SIGTERM: ``interrupted_by``) returns a Result with
     ``complete=False`` and its ``error``; the files are marked INCOMPLETE. If writing
@@ -175,7 +185,7 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
     try:  # an unpacked .ssp is needed until run.json has hashed its FMUs
         restore = _snapshot_restore(system, snapshot_at_s, snapshot_file, from_snapshot)
         return _run_system(system, None if out_dir is None else Path(out_dir), plots, progress, timing, fmu_logging,
-                           engine, snapshot_at_s, snapshot_file, restore)
+                           engine, snapshot_at_s, snapshot_file, restore, csv)
     finally:
         release(system.scenario)
 
@@ -186,6 +196,9 @@ def _snapshot_restore(system: System, snapshot_at_s: float | None, snapshot_file
     runs); returns the snapshot to continue from and what its fork changes, or None."""
     if (snapshot_at_s is None) != (snapshot_file is None):
         raise ScenarioError(system.scenario.path, "--snapshot-at", "a snapshot needs both its time and its file")
+    from .snapshot import check_snapshot_fits, read_snapshot, snapshot_step
+    from .exchange import build_layout
+
     if snapshot_at_s is not None:
         snapshot_step(system, snapshot_at_s, "--snapshot-at")
     if from_snapshot is None:
@@ -196,7 +209,11 @@ def _snapshot_restore(system: System, snapshot_at_s: float | None, snapshot_file
 
 def _run_system(system: System, out_dir: Path | None, plots: bool, progress: bool, timing: bool,
                 fmu_logging: bool, engine: str, snapshot_at_s: float | None, snapshot_file: str | Path | None,
-                restore: tuple | None) -> Result:
+                restore: tuple | None, csv: bool) -> Result:
+    from .master import Master
+    from .results import build_dataframe, run_summary
+    from .traction.kpis import traction_kpis
+
     scenario = system.scenario
     # the check and the run share one factory: each FMU is unpacked once
     factory = FmuFactory(fmu_logging, scenario.start_time_s)
@@ -221,13 +238,13 @@ def _run_system(system: System, out_dir: Path | None, plots: bool, progress: boo
                     interrupted_by=data.interrupted_by)
     if out_dir is not None:
         try:
-            _write_outputs(out_dir, system, result, df, summary, data.units, plots, params)
+            _write_outputs(out_dir, system, result, df, summary, data.units, plots, params, csv)
         except OSError as e:
             # keep the run: write it where it can be written, and say where
             fallback = Path(tempfile.mkdtemp(prefix=f"traction-cosim-{out_dir.name}-"))
             result.write_error = f"writing into {out_dir} failed ({e}); the results are in {fallback}"
             log.error("%s", result.write_error)
-            _write_outputs(fallback, system, result, df, summary, data.units, plots, params)
+            _write_outputs(fallback, system, result, df, summary, data.units, plots, params, csv)
     return result
 
 
@@ -240,6 +257,8 @@ def export_ssp(scenario, out_path: str | Path, overrides: list[str] | dict | Non
     ``step_s`` and ``stop_time_s`` are applied as for a run. Unconnected inputs get no
     connector unless ``unconnected_inputs`` (see :func:`orchestrator.ssp.writer.build_ssd`).
     Returns the .ssp path."""
+    from .ssp.writer import write_ssp
+
     system = prepare(scenario, overrides, algorithm, step_s, stop_time_s)
     try:
         return write_ssp(system, out_path, unconnected_inputs)

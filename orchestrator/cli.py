@@ -1,6 +1,6 @@
 """Command line: a thin layer over the Python API.
 
-    python -m orchestrator run SCENARIO [--out DIR] [--set comp.param=value ...]
+    python -m orchestrator run SCENARIO [--out DIR] [--csv] [--set comp.param=value ...]
                                         [--algorithm jacobi|gauss-seidel] [--step S]
                                         [--engine native|python]
                                         [--snapshot-at T --snapshot FILE] [--from SNAPSHOT]
@@ -82,7 +82,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     with stop_on_signals():  # Ctrl-C / SIGTERM end the run; what it recorded is written
         result = run(args.scenario, out_dir=out, overrides=args.set, algorithm=args.algorithm, step_s=args.step,
                      stop_time_s=args.stop, plots=not args.no_plots, progress=not args.quiet, engine=args.engine,
-                     snapshot_at_s=args.snapshot_at, snapshot_file=args.snapshot, from_snapshot=getattr(args, "from"))
+                     snapshot_at_s=args.snapshot_at, snapshot_file=args.snapshot, from_snapshot=getattr(args, "from"),
+                     csv=args.csv)
     s = result.summary
     if not args.quiet:
         keys = ["distance_m", "top_speed_m_s", "time_to_standstill_s", "energy_from_line_J",
@@ -180,6 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", metavar="DIR", help="output folder (default: results/<scenario>)")
     r.add_argument("--stop", type=float, metavar="T", help="stop time [s] (default: the scenario's)")
     r.add_argument("--no-plots", action="store_true", help="do not draw the PNG figures")
+    r.add_argument("--csv", action="store_true", help="write results.csv too (results.parquet is always written)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary print")
     r.add_argument("--engine", choices=["native", "python"], default="native",
                    help="stepping engine: the compiled kernel (default) or the reference Python loop; "

@@ -1,12 +1,16 @@
 """Results of a run: the data the master recorded, the table, and writing them.
 
 The table is a pandas DataFrame indexed by time (``time_s``) with one column per
-recorded ``component.variable``. It is written as ``results.csv`` and
-``results.parquet``, next to ``summary.json``. A run that stopped early is written as
-``results.INCOMPLETE.csv`` / ``.parquet`` with ``"complete": false`` and the error in
+recorded ``component.variable``. It is written as ``results.parquet`` (the primary
+file: compressed, typed, read back with ``pandas.read_parquet``) and, when asked,
+``results.csv``, next to ``summary.json``. A run that stopped early is written as
+``results.INCOMPLETE.parquet`` (/ ``.csv``) with ``"complete": false`` and the error in
 ``summary.json`` and an ``INCOMPLETE`` marker file, so a partial table is never
 taken for a complete one. Files are written to temporary names and renamed, so an
 interrupted write leaves no file that looks finished.
+
+pandas and pyarrow are imported when a table is built or written, not with this
+module: ``validate`` and ``list`` do not need them.
 
 Nothing here knows about railways: the KPIs are in :mod:`orchestrator.traction`.
 """
@@ -17,10 +21,12 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 @dataclass
@@ -68,6 +74,8 @@ class Result:
 
 def build_dataframe(run: RunData) -> pd.DataFrame:
     """The recorded columns as a DataFrame indexed by time_s."""
+    import pandas as pd
+
     return pd.DataFrame(run.columns, index=pd.Index(run.time_s, name="time_s"))
 
 
@@ -117,18 +125,46 @@ def _atomic(path: Path, write) -> Path:
     return path
 
 
-def write_results(out_dir: str | Path, df: pd.DataFrame, summary: dict, units: dict[str, str] | None = None) -> list[Path]:
-    """Write the table (CSV, Parquet), summary.json and, if incomplete, a marker."""
+#: Parquet settings of the result table: its float columns are smooth time series, so
+#: splitting each value's bytes into streams (floating-point columns only) before zstd
+#: makes the file smaller (paper1's 270 s: 7.5 MB instead of 13 MB) and writes faster
+#: than dictionary encoding.
+PARQUET_OPTIONS = {"compression": "zstd", "use_dictionary": False}
+
+
+def _write_parquet(path: Path, table) -> None:
+    import pyarrow.parquet as pq
+    import pyarrow.types as pa_types
+
+    floats = [f.name for f in table.schema if pa_types.is_floating(f.type)]
+    pq.write_table(table, path, use_byte_stream_split=floats, **PARQUET_OPTIONS)
+
+
+def _write_csv(path: Path, df: pd.DataFrame) -> None:
+    """CSV by pyarrow's writer, time first (each number the shortest text that reads
+    back to the same double)."""
+    import pyarrow as pa
+    import pyarrow.csv as pa_csv
+
+    pa_csv.write_csv(pa.Table.from_pandas(df.reset_index(), preserve_index=False), path)
+
+
+def write_results(out_dir: str | Path, df: pd.DataFrame, summary: dict, units: dict[str, str] | None = None,
+                  csv: bool = False) -> list[Path]:
+    """Write the table (Parquet; CSV too with ``csv``), summary.json and, if
+    incomplete, a marker."""
+    import pyarrow as pa
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     complete = bool(summary.get("complete"))
     stem = "results" if complete else "results.INCOMPLETE"
     for stale in ("results.csv", "results.parquet", "results.INCOMPLETE.csv", "results.INCOMPLETE.parquet", "INCOMPLETE"):
         (out / stale).unlink(missing_ok=True)
-    files = [
-        _atomic(out / f"{stem}.csv", lambda p: df.to_csv(p, float_format="%.10g")),
-        _atomic(out / f"{stem}.parquet", lambda p: df.to_parquet(p)),
-    ]
+    table = pa.Table.from_pandas(df, preserve_index=True)
+    files = [_atomic(out / f"{stem}.parquet", lambda p: _write_parquet(p, table))]
+    if csv:
+        files.append(_atomic(out / f"{stem}.csv", lambda p: _write_csv(p, df)))
     meta = dict(summary)
     if units:
         meta["units"] = units

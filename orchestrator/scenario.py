@@ -39,6 +39,10 @@ MAX_INTEGER = 2**63 - 1
 #: Most base steps a run may take: at the master's 10^4 to 10^5 steps per second
 #: that is more than a day; a longer run is almost surely a typo in step or stop.
 MAX_STEPS = 10**10
+#: Recording interval [s] of a scenario that gives none: the grid the shipped paper
+#: scenarios record on (every 20th of their 1 ms steps), which draws Fig 4-13 smoothly;
+#: a time, so a finer step records no more rows (paper1's 270 s: 13 501 at any step).
+DEFAULT_RECORDING_INTERVAL_S = 0.02
 
 _CONNECTION_RE = re.compile(r"^\s*([A-Za-z_]\w*)\.(\S+)\s*->\s*([A-Za-z_]\w*)\.(\S+)\s*$")
 _VARREF_RE = re.compile(r"^([A-Za-z_]\w*)\.(\S+)$")
@@ -364,9 +368,28 @@ def parse_scenario(doc: dict, path: Path) -> Scenario:
         iteration_tolerance=float(alg.get("iteration", {}).get("tolerance", 1e-6)),
         max_iterations=int(alg.get("iteration", {}).get("max_iterations", 10)),
         extrapolation=alg.get("extrapolation", "none"), step_control=alg.get("step_control"),
-        record=record, decimation=int(rec.get("decimation", 1)),
+        record=record, decimation=recording_decimation(rec, float(alg.get("step_s", 1e-3)), path),
         plots=[int(n) for n in doc["plots"]] if "plots" in doc else None, raw=doc,
     )
+
+
+def recording_decimation(rec: dict, step_s: float, file: Path) -> int:
+    """The base steps between recorded rows: ``interval_s`` (a positive whole multiple
+    of the step) or ``decimation`` as given, else the whole number of steps nearest
+    DEFAULT_RECORDING_INTERVAL_S (at least one)."""
+    if "interval_s" in rec and "decimation" in rec:
+        raise ScenarioError(file, "$.recording.decimation",
+                            "give the recording interval once: interval_s (seconds) or decimation (steps), not both")
+    if "decimation" in rec:
+        return int(rec["decimation"])
+    if "interval_s" not in rec:
+        return max(1, int(round(DEFAULT_RECORDING_INTERVAL_S / step_s)))
+    interval = rec["interval_s"]
+    n = interval / step_s
+    if round(n) < 1 or abs(n - round(n)) > 1e-6 * max(1.0, n):
+        raise ScenarioError(file, "$.recording.interval_s",
+                            f"recording interval {interval:g} s is not a whole multiple of the step {step_s:g} s")
+    return int(round(n))
 
 
 def apply_options(doc: dict, algorithm: str | None = None, step_s: float | None = None,

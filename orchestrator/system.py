@@ -375,9 +375,9 @@ def _check_run_size(sc: Scenario, components: dict[str, Component], n_recorded: 
     n_steps, sub_steps, n_rows, n_bytes = run_size(sc, components, n_recorded)
     memory = physical_memory_bytes()
     if memory and n_bytes > MEMORY_SHARE * memory:
-        raise ScenarioError(sc.path, "$.recording.decimation",
+        raise ScenarioError(sc.path, "$.recording.interval_s",
                             f"recording {n_rows:.3g} rows of {n_recorded} variables needs {n_bytes / 2**30:.3g} GiB; "
-                            f"this machine has {memory / 2**30:.3g} GiB: record every n-th step (decimation), "
+                            f"this machine has {memory / 2**30:.3g} GiB: record on a longer interval (interval_s), "
                             "fewer variables, or a shorter run")
     expected = (n_steps * len(components) * SECONDS_PER_COMPONENT_STEP + sub_steps * SECONDS_PER_SOLVER_STEP)
     warnings = []

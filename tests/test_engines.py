@@ -226,7 +226,7 @@ def test_cli_engine_option(tmp_path):
     from orchestrator.cli import main
     for engine in ("python", "native"):
         out = tmp_path / engine
-        assert main(["run", "paper2", "--stop", "0.5", "--out", str(out), "--quiet", "--no-plots",
+        assert main(["run", "paper2", "--stop", "0.5", "--out", str(out), "--quiet", "--no-plots", "--csv",
                      "--engine", engine]) == 0
         assert json.loads((out / "summary.json").read_text())["engine"] == engine
     a = (tmp_path / "python" / "results.csv").read_text()

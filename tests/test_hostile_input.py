@@ -172,11 +172,11 @@ def test_non_finite_and_huge_numbers_in_the_file_name_their_json_path(edit, wher
 
 
 def test_a_recording_that_cannot_fit_in_memory_is_refused_before_running(tmp_path, capsys):
-    """paper1 records every output every 20 steps; a stop time of 1e7 s needs about
-    1e7/1e-3/20 = 5e8 rows of 130 doubles, half a terabyte."""
+    """paper1 records every output every 0.02 s; a stop time of 1e7 s needs about
+    1e7/0.02 = 5e8 rows of 130 doubles, half a terabyte."""
     out = tmp_path / "out"
     line = refused(["run", "paper1", "--stop", "1e7", "--out", str(out)], capsys)
-    assert "$.recording.decimation" in line and "GiB" in line
+    assert "$.recording.interval_s" in line and "GiB" in line
     assert not out.exists()
 
 
@@ -503,9 +503,9 @@ def test_an_interrupted_run_keeps_its_data_and_removes_its_temporary_folders(sig
     assert 0 < reached < 270
     assert f"interrupted by {name} at t = {reached:.6g} s" in (out / "INCOMPLETE").read_text()
     import pandas as pd
-    table = pd.read_csv(out / "results.INCOMPLETE.csv", index_col="time_s")
+    table = pd.read_parquet(out / "results.INCOMPLETE.parquet")
     assert table.index[-1] == pytest.approx(reached) and len(table) > 10
-    assert not (out / "results.csv").exists()
+    assert not (out / "results.parquet").exists()
     assert list(tmp.iterdir()) == []  # the FMUs' unpack folders are gone
 
 
@@ -536,7 +536,7 @@ def test_a_reused_output_folder_holds_one_run(tmp_path, caplog):
     assert not failed.complete and "vehicle" in failed.error and "curve_radius" in failed.error
     on_disk = {p.name for p in out.iterdir()}
     assert on_disk == {p.name for p in failed.files}
-    assert "results.csv" not in on_disk and not any(n.endswith(".png") and "INCOMPLETE" not in n for n in on_disk)
+    assert "results.parquet" not in on_disk and not any(n.endswith(".png") and "INCOMPLETE" not in n for n in on_disk)
 
 
 def test_a_run_removes_only_files_inside_its_folder_that_the_previous_run_listed(tmp_path):

@@ -278,7 +278,7 @@ def test_cli_export_run_validate(out, paper2_ssp):
     assert r.returncode == 0, r.stderr
     summary = json.loads((res / "summary.json").read_text())
     assert summary["complete"] is True
-    assert (res / "results.csv").is_file()
+    assert (res / "results.parquet").is_file()
 
 
 # ---- bad packages: file, element, problem -----------------------------------------

@@ -71,7 +71,7 @@ def test_valid_scenario_runs(tmp_path):
     supply_b, fed by a capacitor whose voltage falls, loses more charge than supply_a."""
     result = orchestrator.run(write(tmp_path, two_supplies()), out_dir=tmp_path / "out")
     assert result.complete
-    assert (tmp_path / "out" / "results.csv").is_file()
+    assert (tmp_path / "out" / "results.parquet").is_file()
     assert result.warnings == []
     d = result.data
     t = d.index.to_numpy()

@@ -370,7 +370,7 @@ def test_set_override_reaches_the_fmu():
     current's rise (measured within 1.7e-5 of the loss; tolerance 1e-3; the other Rq
     would be off by a factor 8)."""
     doc = json.loads(builtin_scenarios()["paper1"].read_text())
-    doc["recording"]["decimation"] = 1
+    doc["recording"]["interval_s"] = doc["algorithm"]["step_s"]
     doc["plots"] = []
     r = orchestrator.run(doc, stop_time_s=1.0, overrides=["motor_1.Rq=0.1128", "supply.v_dc_start=700"])
     assert r.complete, r.error

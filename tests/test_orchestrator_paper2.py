@@ -34,7 +34,7 @@ def mu_of(lam, a1, a2, a3):
 @pytest.fixture(scope="module")
 def paper2(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper2")
-    return orchestrator.run("paper2", out_dir=out)
+    return orchestrator.run("paper2", out_dir=out, csv=True)
 
 
 def window(result, cond, settle_s):
@@ -103,8 +103,8 @@ def test_summary_slip_statistics(paper2):
 
 
 def test_outputs_written(paper2):
-    """The files hold the run: the Parquet table is the result's table, the CSV the
-    same numbers to the 10 significant digits it is written with, summary.json the
+    """The files hold the run: the Parquet table is the result's table, the CSV (asked
+    for) the same numbers, each read back to the same double, summary.json the
     summary (and the columns' units), and the scenario's figures 14 to 18 are
     PNGs of the drawn size."""
     import pandas as pd
@@ -120,7 +120,8 @@ def test_outputs_written(paper2):
     assert np.array_equal(back.index.to_numpy(), paper2.data.index.to_numpy())
     csv = pd.read_csv(out / "results.csv", index_col=0)
     assert list(csv.columns) == list(paper2.data.columns)
-    assert csv.to_numpy() == pytest.approx(paper2.data.to_numpy(), rel=5e-10, abs=1e-300)
+    assert np.array_equal(csv.to_numpy(), paper2.data.to_numpy())
+    assert np.array_equal(csv.index.to_numpy(), paper2.data.index.to_numpy())
     for n in (14, 15, 16, 17, 18):
         head = (out / FIGURE_FILES[n]).read_bytes()[:24]
         assert head[:8] == b"\x89PNG\r\n\x1a\n", n
@@ -253,8 +254,8 @@ def test_fmu_error_stops_the_run_and_keeps_the_data(tmp_path, caplog):
     assert r.data.index[-1] == pytest.approx(1.0)
     assert len(r.data) == 101
     names = {f.name for f in out.iterdir()}
-    assert {"results.INCOMPLETE.csv", "results.INCOMPLETE.parquet", "summary.json", "INCOMPLETE"} <= names
-    assert "results.csv" not in names and "results.parquet" not in names
+    assert {"results.INCOMPLETE.parquet", "summary.json", "INCOMPLETE"} <= names
+    assert "results.csv" not in names and "results.parquet" not in names and "results.INCOMPLETE.csv" not in names
     s = json.loads((out / "summary.json").read_text())
     assert s["complete"] is False and "vehicle" in s["error"]
     assert "orchestrator.fmu.vehicle" in [rec.name for rec in caplog.records]
@@ -308,8 +309,8 @@ def test_warning_status_is_logged_not_fatal(caplog):
 def test_cli_run_builtin_by_name(paper2, tmp_path, capsys):
     from orchestrator.cli import main
     out = tmp_path / "cli"
-    assert main(["run", "paper2", "--stop", "1.0", "--out", str(out), "--set", "controller.gamma1=300"]) == 0
-    assert (out / "results.csv").is_file() and (out / "summary.json").is_file()
+    assert main(["run", "paper2", "--stop", "1.0", "--out", str(out), "--set", "controller.gamma1=300", "--csv"]) == 0
+    assert (out / "results.parquet").is_file() and (out / "results.csv").is_file() and (out / "summary.json").is_file()
     assert (out / "fig18_mu_lambda.png").is_file()
     printed = capsys.readouterr().out
     assert "distance_m" in printed and str(out) in printed

@@ -14,8 +14,8 @@ from orchestrator.traction.figures import BURCKHARDT_TABLE1, burckhardt_mu, opti
 from orchestrator.results import write_results
 from orchestrator.traction.columns import integrate
 from orchestrator.traction.kpis import slip_statistics, time_to_standstill
-from orchestrator.scenario import (ScenarioError, builtin_scenarios, check_schema, load_schema,
-                                   parse_connection, parse_override, read_json)
+from orchestrator.scenario import (DEFAULT_RECORDING_INTERVAL_S, ScenarioError, builtin_scenarios, check_schema,
+                                   load_schema, parse_connection, parse_override, read_json, recording_decimation)
 from orchestrator.system import gauss_seidel_order
 
 
@@ -36,6 +36,8 @@ def minimal() -> dict:
     (lambda d: d.update(signals={"s": {"type": "wave", "to": ["a.u"]}}), "$.signals.s.type", "unknown signal type"),
     (lambda d: d.update(signals={"s": {"type": "constant", "to": ["a.u"]}}), "$.signals.s", "'value' is a required"),
     (lambda d: d.update(recording={"decimation": 0}), "$.recording.decimation", "minimum"),
+    (lambda d: d.update(recording={"interval_s": 0}), "$.recording.interval_s", "less than or equal to the minimum"),
+    (lambda d: d.update(recording={"interval_s": "0.02"}), "$.recording.interval_s", "is not of type 'number'"),
     (lambda d: d["components"]["a"].update(step_multiple=1.5), "$.components.a.step_multiple", "integer"),
     (lambda d: d.pop("stop_time_s"), "$", "'stop_time_s' is a required property"),
 ])
@@ -62,6 +64,43 @@ def test_builtin_scenarios_match_the_schema():
     assert {"paper1", "realistic1", "paper2"} <= set(names)
     for name, path in names.items():
         check_schema(read_json(path), path)
+
+
+@pytest.mark.parametrize("step_s", [1e-3, 5e-4, 1e-4, 2e-5])
+def test_the_default_recording_interval_does_not_shrink_with_the_step(step_s):
+    """No recording settings: rows every DEFAULT_RECORDING_INTERVAL_S whatever the step,
+    so a ten times finer step records as many rows, not ten times as many."""
+    decimation = recording_decimation({}, step_s, "s.json")
+    assert decimation * step_s == pytest.approx(DEFAULT_RECORDING_INTERVAL_S, rel=1e-9)
+    assert recording_decimation({"interval_s": 0.1}, step_s, "s.json") * step_s == pytest.approx(0.1, rel=1e-9)
+
+
+def test_a_step_longer_than_the_default_interval_records_every_step():
+    assert recording_decimation({}, 0.05, "s.json") == 1
+    assert recording_decimation({}, 0.03, "s.json") == 1   # 0.02 s is nearer one step than two
+
+
+def test_decimation_counts_steps_as_before():
+    assert recording_decimation({"decimation": 7}, 1e-4, "s.json") == 7
+
+
+@pytest.mark.parametrize("rec, step_s, json_path, words", [
+    ({"interval_s": 0.0015}, 1e-3, "$.recording.interval_s", "0.0015 s is not a whole multiple of the step 0.001 s"),
+    ({"interval_s": 5e-4}, 1e-3, "$.recording.interval_s", "not a whole multiple"),   # shorter than a step
+    ({"interval_s": 0.02, "decimation": 20}, 1e-3, "$.recording.decimation", "not both"),
+])
+def test_a_recording_interval_off_the_step_grid_names_its_json_path(rec, step_s, json_path, words):
+    with pytest.raises(ScenarioError) as info:
+        recording_decimation(rec, step_s, "s.json")
+    assert info.value.json_path == json_path and words in info.value.problem, str(info.value)
+
+
+def test_the_shipped_scenarios_record_on_a_time_interval():
+    """A finer --step must not multiply their rows: each gives interval_s, none a
+    decimation."""
+    for name, path in builtin_scenarios().items():
+        rec = read_json(path).get("recording", {})
+        assert "decimation" not in rec, name
 
 
 def test_schema_is_valid_json_schema():
@@ -172,14 +211,39 @@ def test_slip_statistics_per_condition():
 
 def test_incomplete_results_are_marked(tmp_path):
     df = pd.DataFrame({"a.x": [1.0, 2.0]}, index=pd.Index([0.0, 0.1], name="time_s"))
-    write_results(tmp_path, df, {"complete": True})
-    assert (tmp_path / "results.csv").is_file()
-    files = write_results(tmp_path, df, {"complete": False, "error": "vehicle: v at t = 0.1 s: value is nan"})
+    write_results(tmp_path, df, {"complete": True}, csv=True)
+    assert (tmp_path / "results.csv").is_file() and (tmp_path / "results.parquet").is_file()
+    files = write_results(tmp_path, df, {"complete": False, "error": "vehicle: v at t = 0.1 s: value is nan"}, csv=True)
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["INCOMPLETE", "results.INCOMPLETE.csv", "results.INCOMPLETE.parquet", "summary.json"]
     assert json.loads((tmp_path / "summary.json").read_text())["complete"] is False
     assert "value is nan" in (tmp_path / "INCOMPLETE").read_text()
     assert len(files) == 4
+
+
+def test_the_csv_is_written_only_when_asked(tmp_path):
+    df = pd.DataFrame({"a.x": [1.0, 2.0]}, index=pd.Index([0.0, 0.1], name="time_s"))
+    files = write_results(tmp_path, df, {"complete": True})
+    assert sorted(p.name for p in files) == ["results.parquet", "summary.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results.parquet", "summary.json"]
+
+
+def test_parquet_and_csv_read_back_to_the_same_table(tmp_path):
+    """Every double, boolean and integer as written, time first in the CSV, the
+    Parquet file indexed by time_s; a NaN stays a NaN (an empty CSV field)."""
+    rng = np.random.default_rng(7)
+    t = np.arange(50) * 0.02
+    df = pd.DataFrame({"a.x": rng.normal(size=50) * 10.0 ** rng.integers(-300, 300, size=50),
+                       "a.y": np.cumsum(rng.normal(size=50)), "b.on": np.arange(50) % 3 == 0,
+                       "b.n": np.arange(50, dtype=np.int64) - 25},
+                      index=pd.Index(t, name="time_s"))
+    df.iloc[3, 1] = np.nan
+    write_results(tmp_path, df, {"complete": True}, csv=True)
+    parquet = pd.read_parquet(tmp_path / "results.parquet")
+    pd.testing.assert_frame_equal(parquet, df, check_exact=True)
+    assert (tmp_path / "results.csv").read_text().splitlines()[0].replace('"', "") == "time_s,a.x,a.y,b.on,b.n"
+    csv = pd.read_csv(tmp_path / "results.csv", index_col="time_s")
+    pd.testing.assert_frame_equal(csv, df, check_exact=True)
 
 
 def test_summary_json_has_no_nan(tmp_path):

@@ -84,3 +84,38 @@ def test_plain_cmake_build_gives_the_same_interface(tmp_path):
     with zipfile.ZipFile(built) as z:
         assert "binaries/linux64/PowerSupply.so" in z.namelist()
 
+
+
+#: what the commands that do not run or draw must start without (each takes 0.1-0.5 s to import)
+HEAVY_MODULES = ("pandas", "matplotlib", "dask", "distributed", "jinja2", "pyarrow")
+
+
+@pytest.mark.parametrize("argv", [["list", "--brief"], ["list", "paper1"], ["validate", "paper2"], ["fmus"]])
+def test_listing_and_validating_import_no_table_plot_or_cluster_library(argv):
+    """``list``, ``validate`` and ``fmus`` in a fresh interpreter: the commands work,
+    and afterwards none of pandas, matplotlib, dask, jinja2 or pyarrow is imported
+    (they are imported where a run writes its table, figures and report, or where a
+    study starts its cluster)."""
+    code = ("import sys, contextlib, io\n"
+            "from orchestrator.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            f"    code = main({argv!r})\n"
+            f"print(code, [m for m in {HEAVY_MODULES!r} if m in sys.modules])\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=REPO, env=env)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split()[0] == "0", r.stdout + r.stderr
+    assert r.stdout.strip().endswith("[]"), f"{argv}: imported {r.stdout.strip()}"
+
+
+def test_the_package_names_are_there_when_used():
+    """``import orchestrator`` defers its names; each is the object of its module."""
+    from orchestrator import api, errors, fmus, results, studies
+
+    assert orchestrator.run is api.run and orchestrator.validate is api.validate
+    assert orchestrator.export_ssp is api.export_ssp and orchestrator.Result is results.Result
+    assert orchestrator.ScenarioError is errors.ScenarioError and orchestrator.study is studies.study
+    assert orchestrator.fmu_paths is fmus.fmu_paths
+    assert set(orchestrator.__all__) <= set(dir(orchestrator))
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        orchestrator.nothing

@@ -222,5 +222,5 @@ def test_figures_an_earlier_run_left_in_the_folder_are_not_shown(tmp_path):
     orchestrator.run("paper2", out_dir=tmp_path, stop_time_s=0.5, plots=False)
     manifest = json.loads((tmp_path / "run.json").read_text())
     assert FIGURE_FILES[18] not in manifest["files"]
-    assert {"results.csv", "results.parquet", "summary.json"} <= set(manifest["files"])
+    assert {"results.parquet", "summary.json"} <= set(manifest["files"])
     assert [img.get("data-file") for img in page_of(tmp_path).images] == ["energy balance"]

@@ -3,7 +3,7 @@ wrong types, non-finite and huge numbers, empty and duplicated lists, unicode, d
 nesting, long strings), each run through the command line in this process.
 
 Every outcome must be one of:
-* a complete run (exit 0, results.csv and a summary saying complete), or
+* a complete run (exit 0, results.parquet and a summary saying complete), or
 * a refusal: exit 2, one ``error:`` line naming the file and a JSON path (``$...``)
   or the option at fault, and no output folder.
 Never a traceback (an exception out of ``main``), never a hang: stop times are cut
@@ -139,7 +139,7 @@ def test_mutated_scenarios_run_completely_or_are_refused_with_a_json_path(tmp_pa
         err = capsys.readouterr().err
         if rc == 0:
             summary = json.loads((out / "summary.json").read_text())
-            assert summary["complete"] is True and (out / "results.csv").is_file(), where
+            assert summary["complete"] is True and (out / "results.parquet").is_file(), where
             assert system is not None, f"{where}: ran although prepare refused it"
             outcomes["complete"] += 1
         else:
