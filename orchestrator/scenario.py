@@ -36,6 +36,11 @@ SCHEMA_PATH = Path(__file__).resolve().parent / "schema" / "scenario.schema.json
 MAX_NESTING = 32
 #: Largest integer a scenario may hold: no FMI integer type is wider than 64 bits.
 MAX_INTEGER = 2**63 - 1
+#: Longest string or key a scenario or study may hold anywhere (the longest path
+#: Linux opens, PATH_MAX); the schemas set tighter limits on names and variable
+#: references. Checked before the schema, whose patterns would otherwise scan a
+#: string of any length.
+MAX_STRING_LENGTH = 4096
 #: Most base steps a run may take: at the master's 10^4 to 10^5 steps per second
 #: that is more than a day; a longer run is almost surely a typo in step or stop.
 MAX_STEPS = 10**10
@@ -178,6 +183,10 @@ def schema_error_message(err: jsonschema.ValidationError) -> tuple[str, str]:
             return (_json_path(err.absolute_path) + ".type",
                     f"unknown signal type {declared!r}; expected constant, time_table or track_table")
     path = _json_path(err.absolute_path)
+    if err.validator == "maxLength" and isinstance(err.instance, str):
+        # a key's limit comes from its propertyNames: the path is the object's
+        key = err.relative_schema_path and "propertyNames" in err.relative_schema_path
+        return path, too_long(err.instance, err.validator_value, "a name" if key else "text")
     if err.validator == "additionalProperties" and isinstance(err.instance, dict):
         allowed = err.schema.get("properties", {})
         extra = [k for k in err.instance if k not in allowed]
@@ -212,18 +221,29 @@ def read_json(path: Path) -> Any:
         raise ScenarioError(path, "$", f"cannot be read: {e.strerror}") from None
 
 
+def too_long(text: str, limit: int, what: str = "text") -> str:
+    """The problem of a string over its length limit, quoting only its start."""
+    return f"{what} of {len(text)} characters ({text[:24]!r}...); at most {limit} are allowed here"
+
+
 def check_values(doc: Any, file: str | Path, root: str = "$") -> None:
     """Raise ScenarioError naming the JSON path of the first value no scenario can
     hold: NaN or infinity (Python's JSON parser accepts ``NaN``, ``Infinity`` and
-    ``1e400``), an integer wider than 64 bits, or nesting deeper than MAX_NESTING.
-    Walks the document without recursion, in document order."""
+    ``1e400``), an integer wider than 64 bits, a string or key longer than
+    MAX_STRING_LENGTH, or nesting deeper than MAX_NESTING. Walks the document without
+    recursion, in document order."""
     pending = [(doc, root, 0)]
     while pending:
         node, json_path, depth = pending.pop()
         if depth > MAX_NESTING:
             raise ScenarioError(file, json_path, f"nested more than {MAX_NESTING} levels deep")
         if isinstance(node, dict):
+            for key in node:
+                if len(key) > MAX_STRING_LENGTH:
+                    raise ScenarioError(file, json_path, too_long(key, MAX_STRING_LENGTH, "a key"))
             pending += reversed([(v, f"{json_path}.{k}", depth + 1) for k, v in node.items()])
+        elif isinstance(node, str) and len(node) > MAX_STRING_LENGTH:
+            raise ScenarioError(file, json_path, too_long(node, MAX_STRING_LENGTH))
         elif isinstance(node, list):
             pending += reversed([(v, f"{json_path}[{i}]", depth + 1) for i, v in enumerate(node)])
         elif isinstance(node, float) and not math.isfinite(node):
@@ -436,6 +456,8 @@ def apply_overrides(sc: Scenario, overrides: list[str] | dict | None) -> None:
             except ValueError as e:
                 raise ScenarioError(sc.path, "--set", str(e)) from None
     for instance, variable, value in items:
+        if len(instance) + len(variable) > MAX_STRING_LENGTH:
+            raise ScenarioError(sc.path, "--set", too_long(f"{instance}.{variable}", MAX_STRING_LENGTH, "a name"))
         check_values(value, sc.path, root=f"--set {instance}.{variable}")
         component = sc.components.get(instance)
         if component is None:

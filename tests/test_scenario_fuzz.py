@@ -30,11 +30,16 @@ from orchestrator.api import prepare, release, validate
 from orchestrator.cli import main as cli_main
 from orchestrator.errors import ScenarioError
 from orchestrator.scenario import builtin_scenarios
+from orchestrator.studies.spec import builtin_studies
 
 SEED = 20261215
 CASES = 500
 TIME_BUDGET_S = 120.0  # the whole fuzz run; 28 s on the development machine (2 cores, load 2.5)
 LONG_RUN_S = 5.0
+#: the length of the scenario name that once made a run hang for over a minute
+HUGE = 300_000
+#: a refusal quotes the start of a string, never all of it
+LONGEST_ERROR_LINE = 600
 
 HOSTILE_VALUES = [
     float("nan"), float("inf"), -float("inf"), 1e308, -1e308, 10**30, 2**63, -(2**63) - 1,
@@ -88,7 +93,7 @@ def mutate(doc: dict, rng: random.Random) -> str:
     elif kind == "deep":
         parent[last] = nested(rng.choice([40, 200]))  # twice 200 stays inside json's recursion limit
     else:
-        parent[last] = (node * 2000) if isinstance(node, str) and node else "y" * rng.choice([300, 5000])
+        parent[last] = (node * 2000) if isinstance(node, str) and node else "y" * rng.choice([300, 5000, HUGE])
     return f"{kind} at {'.'.join(map(str, path))}"
 
 
@@ -153,3 +158,96 @@ def test_mutated_scenarios_run_completely_or_are_refused_with_a_json_path(tmp_pa
     # the fuzzer exercises both outcomes (a seed that only breaks scenarios tests half)
     assert outcomes["complete"] >= 10 and outcomes["refused"] >= CASES // 2, outcomes
     print(outcomes, f"{time.perf_counter() - started:.1f} s")
+
+
+def string_sites(doc, path=()):
+    """(path, is_key) of every string value and every key of a JSON document."""
+    if isinstance(doc, dict):
+        for key, value in doc.items():
+            yield path + (key,), True
+            yield from string_sites(value, path + (key,))
+    elif isinstance(doc, list):
+        for i, value in enumerate(doc):
+            yield from string_sites(value, path + (i,))
+    elif isinstance(doc, str):
+        yield path, False
+
+
+def with_huge_string(doc, path, is_key, length):
+    """A copy of the document with the string at path (or the key) made ``length``
+    characters long, keeping its start so a name still looks like one."""
+    doc = json.loads(json.dumps(doc))
+    parent, last = parent_of(doc, path), path[-1]
+    if is_key:
+        parent[(last + "x" * length)[:length]] = parent.pop(last)
+    else:
+        parent[last] = (parent[last] + "x" * length)[:length]
+    return doc
+
+
+def assert_refused_at_once(argv, file, out, where, capsys, started):
+    try:
+        rc = cli_main(argv)
+    except BaseException as e:
+        pytest.fail(f"{where}: the command line raised {type(e).__name__}: {e}")
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.startswith("error:")]
+    assert rc == 2 and len(lines) == 1, f"{where}: exit {rc}\n{err[:2000]}"
+    assert f"{file}: $" in lines[0], f"{where}: {lines[0][:2000]}"
+    assert len(lines[0]) < LONGEST_ERROR_LINE and "characters" in lines[0], f"{where}: {lines[0][:2000]}"
+    assert not out.exists(), f"{where}: refused but wrote {out}"
+    assert time.perf_counter() - started < TIME_BUDGET_S, f"over budget at {where}"
+
+
+@pytest.mark.parametrize("name", sorted(builtin_scenarios()))
+def test_a_huge_string_anywhere_in_a_scenario_is_refused_at_once(name, tmp_path, capsys):
+    """Every string value and every key of a shipped scenario, one at a time, made
+    300 000 characters long: ``run`` exits 2 with one short line naming the file and
+    the JSON path, and writes nothing (the whole sweep within the fuzzer's budget,
+    against a hang)."""
+    base = short(json.loads(builtin_scenarios()[name].read_text()))
+    started = time.perf_counter()
+    sites = list(string_sites(base))
+    assert len(sites) > 20, sites
+    for i, (path, is_key) in enumerate(sites):
+        where = f"{name}: {'key' if is_key else 'value'} at {'.'.join(map(str, path))}"
+        scenario = tmp_path / f"case{i}.json"
+        scenario.write_text(json_text(with_huge_string(base, path, is_key, HUGE)), encoding="utf-8")
+        out = tmp_path / f"out{i}"
+        assert_refused_at_once(["run", str(scenario), "--out", str(out), "--no-plots", "-q"], scenario, out,
+                               where, capsys, started)
+
+
+@pytest.mark.parametrize("path, length, json_path", [
+    (("name",), 129, "$.name"),                                    # names: 128 characters
+    (("components", "motor_1"), 129, "$.components"),              # an instance name (a key)
+    (("connections", 0), 2101, "$.connections[0]"),
+    (("signals", "speed_profile", "to", 0), 1025, "$.signals.speed_profile.to[0]"),
+    (("components", "motor_1", "description"), 4097, "$.components.motor_1.description"),
+])
+def test_each_kind_of_string_has_its_limit(path, length, json_path, tmp_path, capsys):
+    """One character over a kind's limit is refused at its JSON path."""
+    base = short(json.loads(builtin_scenarios()["paper1"].read_text()))
+    is_key = path == ("components", "motor_1")
+    scenario = tmp_path / "s.json"
+    scenario.write_text(json_text(with_huge_string(base, path, is_key, length)), encoding="utf-8")
+    assert cli_main(["validate", str(scenario)]) == 2
+    line = capsys.readouterr().err.strip()
+    assert line.startswith(f"error: {scenario}: {json_path}: ") and f"of {length} characters" in line, line
+
+
+@pytest.mark.parametrize("name", sorted(builtin_studies()))
+def test_a_huge_string_anywhere_in_a_study_is_refused_at_once(name, tmp_path, capsys):
+    """The same for every string and key of a shipped study (``study`` exits 2
+    before any run)."""
+    base = json.loads(builtin_studies()[name].read_text())
+    base["scenario"] = str(builtin_scenarios()[base["scenario"]]) if base["scenario"] in builtin_scenarios() \
+        else base["scenario"]
+    started = time.perf_counter()
+    for i, (path, is_key) in enumerate(string_sites(base)):
+        where = f"{name}: {'key' if is_key else 'value'} at {'.'.join(map(str, path))}"
+        study = tmp_path / f"study{i}.json"
+        study.write_text(json_text(with_huge_string(base, path, is_key, HUGE)), encoding="utf-8")
+        out = tmp_path / f"out{i}"
+        assert_refused_at_once(["study", str(study), "--out", str(out), "--workers", "0", "-q"], study, out,
+                               where, capsys, started)

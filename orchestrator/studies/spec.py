@@ -20,7 +20,7 @@ import jsonschema
 from fmpy.model_description import read_model_description
 
 from .. import fmus
-from ..scenario import (ScenarioError, schema_error_message, builtin_scenarios, load_scenario,
+from ..scenario import (ScenarioError, check_values, schema_error_message, builtin_scenarios, load_scenario,
                         read_json, resolve_scenario_path)
 
 STUDY_DIR = Path(__file__).resolve().parent / "builtin"
@@ -272,6 +272,7 @@ def _check_design(study: Study) -> None:
 
 def parse_study(doc: Any, path: Path) -> Study:
     """Build a Study from a document, checking it completely (raises ScenarioError)."""
+    check_values(doc, path)  # no NaN, no string too long for the schema's patterns to scan
     check_schema(doc, path)
     scenario_path = _resolve_base(doc["scenario"], path)
     try:
