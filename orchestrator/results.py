@@ -93,6 +93,8 @@ def run_summary(run: RunData, scenario_name: str, method: str, step_s: float) ->
         "macro_steps": run.steps_done,
         "interrupted_by_signal": run.interrupted_by,
         "wall_time_s": run.wall_time_s,
+        "loop_time_s": run.loop_time_s,          # the stepping loop alone (the rest: checks, set-up, writing)
+        "loop_cpu_time_s": run.loop_cpu_time_s,
         "real_time_factor": (float(t[-1] - t[0]) / run.wall_time_s) if len(t) > 1 and run.wall_time_s > 0 else None,
     }
     if run.coupling:
@@ -162,6 +164,8 @@ def write_results(out_dir: str | Path, df: pd.DataFrame, summary: dict, units: d
     for stale in ("results.csv", "results.parquet", "results.INCOMPLETE.csv", "results.INCOMPLETE.parquet", "INCOMPLETE"):
         (out / stale).unlink(missing_ok=True)
     table = pa.Table.from_pandas(df, preserve_index=True)
+    if units:  # read back with pyarrow.parquet.read_schema(path).metadata[b"units"]
+        table = table.replace_schema_metadata({**table.schema.metadata, b"units": json.dumps(units).encode()})
     files = [_atomic(out / f"{stem}.parquet", lambda p: _write_parquet(p, table))]
     if csv:
         files.append(_atomic(out / f"{stem}.csv", lambda p: _write_csv(p, df)))

@@ -32,6 +32,7 @@ def two_supplies() -> dict:
                                                                "supply_b.i_load_1", "supply_b.i_load_2"]},
         },
         "algorithm": {"step_s": 0.001},
+        "recording": {"interval_s": 0.001},  # every step: the charge balance integrates over the 1 ms rows
     }
 
 

@@ -115,6 +115,8 @@ def test_outputs_written(paper2):
     assert {k: v for k, v in summary.items() if k != "units"} == json.loads(json.dumps(paper2.summary))
     assert summary["units"]["vehicle.v"] == "m/s" and summary["units"]["controller.torque_ref"] == "N.m"
     back = pd.read_parquet(out / "results.parquet")
+    import pyarrow.parquet as pq
+    assert json.loads(pq.read_schema(out / "results.parquet").metadata[b"units"]) == summary["units"]
     assert list(back.columns) == list(paper2.data.columns)
     assert np.array_equal(back.to_numpy(), paper2.data.to_numpy())
     assert np.array_equal(back.index.to_numpy(), paper2.data.index.to_numpy())
