@@ -196,6 +196,8 @@ def _snapshot_restore(system: System, snapshot_at_s: float | None, snapshot_file
     runs); returns the snapshot to continue from and what its fork changes, or None."""
     if (snapshot_at_s is None) != (snapshot_file is None):
         raise ScenarioError(system.scenario.path, "--snapshot-at", "a snapshot needs both its time and its file")
+    if snapshot_at_s is None and from_snapshot is None:
+        return None
     from .snapshot import check_snapshot_fits, read_snapshot, snapshot_step
     from .exchange import build_layout
 

@@ -261,7 +261,7 @@ def test_step_control_agrees_with_the_fixed_1e4_run_at_a_fraction_of_its_steps(f
     if control["method"] == "energy":
         assert set(stats["energy_residual_J"]) == {f"{e} x {f}" for e, f in BONDS}
     data = _on_grid(result.data)
-    assert list(data.index) == list(fixed_1e4_10s.index[::10])  # the fixed recording grid, 0.02 s
+    assert list(data.index) == list(fixed_1e4_10s.index)  # the recording grid, 0.02 s at either step
     for column, limit in zip(["supply.v_dc", "motor_1.i_a", "vehicle.v"], limits):
         deviation = float(np.max(np.abs(data[column] - fixed_1e4_10s.loc[data.index, column])))
         assert deviation <= limit, (column, deviation)

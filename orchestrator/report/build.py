@@ -2,20 +2,20 @@
 
 It is built from the results folder alone (``summary.json``, ``run.json``, the PNG
 figures), so ``python -m orchestrator report DIR`` can rebuild it at any time. The
-figures are embedded as base64 PNG and the style sheet is inline: the file opens
+figures are embedded as base64 PNG (the energy chart as SVG) and the style sheet is inline: the file opens
 without network access and can be sent on its own.
 """
 from __future__ import annotations
 
 import base64
 import datetime as _datetime
-import io
 import json
 import math
 import struct
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+from xml.sax.saxutils import escape
 
 from jinja2 import Environment, FileSystemLoader, select_autoescape
 
@@ -28,7 +28,6 @@ TEMPLATES = Path(__file__).resolve().parent / "templates"
 
 #: the energy chart is drawn this wide (pixels); its height grows with its bars
 ENERGY_CHART_WIDTH_PX = 800
-ENERGY_CHART_DPI = 100
 
 #: what each of the paper's figures shows (Uyulan et al. 2017, Fig 4-18)
 FIGURE_CAPTIONS = {
@@ -253,32 +252,57 @@ def energy_sections(summary: dict) -> list[dict]:
     return sections
 
 
+def _chart_ticks(lo: float, hi: float) -> list[float]:
+    """Round tick values (1, 2 or 5 times a power of ten apart, about six of them)
+    from at most lo to at least hi."""
+    span = hi - lo
+    magnitude = 10.0 ** math.floor(math.log10(span / 6.0))
+    step = next(m * magnitude for m in (1.0, 2.0, 5.0, 10.0) if span / (m * magnitude) <= 6.0)
+    first, last = math.floor(lo / step + 1e-9), math.ceil(hi / step - 1e-9)
+    return [round(k * step, 12) for k in range(first, last + 1)]
+
+
 def energy_chart(summary: dict) -> Figure | None:
-    """Horizontal bars of the energy terms (MJ): the sources, and where it went."""
-    bars = [(label, summary[key]) for _, rows in ENERGY_SECTIONS for key, label in rows
+    """Horizontal bars of the energy terms (MJ): the sources, and where it went.
+    Drawn as SVG here (a few rectangles and labels), so a run without figures does
+    not start matplotlib for its report."""
+    bars = [(label, summary[key] / 1e6) for _, rows in ENERGY_SECTIONS for key, label in rows
             if summary.get(key) is not None and key not in ("energy_balance_residual_J",)]
     if not bars:
         return None
-    # a Figure of its own, not pyplot: no global backend switch inside a notebook
-    from matplotlib.figure import Figure as MatplotlibFigure
+    row_px, top, bottom, right, font_px = 32, 40, 56, 24, 11
+    left = 16 + round(0.6 * font_px * max(len(label) for label, _ in bars))  # the labels' column
+    width, height = ENERGY_CHART_WIDTH_PX, top + row_px * len(bars) + bottom
+    ticks = _chart_ticks(min(0.0, *(v for _, v in bars)), max(0.0, *(v for _, v in bars)) or 1.0)
+    plot_w = width - left - right
 
-    height_in = 1.2 + 0.32 * len(bars)
-    fig = MatplotlibFigure(figsize=(ENERGY_CHART_WIDTH_PX / ENERGY_CHART_DPI, height_in), layout="constrained")
-    ax = fig.subplots()
-    labels = [label for label, _ in bars][::-1]
-    values = [value / 1e6 for _, value in bars][::-1]
-    colours = ["#2a6f97" if v >= 0 else "#c0392b" for v in values]
-    ax.barh(labels, values, color=colours)
-    ax.axvline(0.0, color="black", lw=0.8)
-    ax.set_xlabel("energy over the run [MJ]")
-    ax.tick_params(axis="y", labelsize=8)
-    ax.grid(True, axis="x", alpha=0.3)
-    ax.set_title("Energy balance", fontsize=10)
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=ENERGY_CHART_DPI)
-    return embed_png(buffer.getvalue(), "energy balance",
-                     "Energy balance: the energy from the line (or at the motor shafts) and where it went, "
-                     "over the run; negative bars give energy back.")
+    def x(value: float) -> float:
+        return left + (value - ticks[0]) / (ticks[-1] - ticks[0]) * plot_w
+
+    parts = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
+             f'viewBox="0 0 {width} {height}" font-family="sans-serif" font-size="{font_px}">',
+             f'<rect width="{width}" height="{height}" fill="white"/>',
+             f'<text x="{left + plot_w / 2:.1f}" y="22" text-anchor="middle" font-size="13">Energy balance</text>']
+    axis_y = top + row_px * len(bars)
+    for t in ticks:
+        parts.append(f'<line x1="{x(t):.1f}" y1="{top}" x2="{x(t):.1f}" y2="{axis_y}" stroke="#d9d9d9"/>')
+        parts.append(f'<text x="{x(t):.1f}" y="{axis_y + 16}" text-anchor="middle">{t:g}</text>')
+    for i, (label, value) in enumerate(bars):
+        y = top + row_px * i
+        x0, x1 = sorted((x(0.0), x(value)))
+        colour = "#2a6f97" if value >= 0 else "#c0392b"
+        parts.append(f'<rect x="{x0:.1f}" y="{y + 6}" width="{max(x1 - x0, 0.5):.1f}" height="{row_px - 12}" '
+                     f'fill="{colour}"><title>{escape(label)}: {value:.4g} MJ</title></rect>')
+        parts.append(f'<text x="{left - 8}" y="{y + row_px / 2 + 4:.1f}" text-anchor="end">{escape(label)}</text>')
+    parts.append(f'<line x1="{x(0.0):.1f}" y1="{top}" x2="{x(0.0):.1f}" y2="{axis_y}" stroke="black"/>')
+    parts.append(f'<line x1="{left}" y1="{axis_y}" x2="{width - right}" y2="{axis_y}" stroke="black"/>')
+    parts.append(f'<text x="{left + plot_w / 2:.1f}" y="{height - 12}" text-anchor="middle">'
+                 'energy over the run [MJ]</text></svg>')
+    svg = "".join(parts).encode("utf-8")
+    return Figure("energy balance",
+                  "Energy balance: the energy from the line (or at the motor shafts) and where it went, "
+                  "over the run; negative bars give energy back.",
+                  "data:image/svg+xml;base64," + base64.b64encode(svg).decode("ascii"), width, height)
 
 
 def file_size(n_bytes: int) -> str:
