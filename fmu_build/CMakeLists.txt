@@ -255,7 +255,7 @@ else()
       endforeach()
     endforeach()
     add_custom_target(win64_binaries
-      COMMAND ${CMAKE_COMMAND} --build "${WIN64_BUILD_DIR}"
+      COMMAND ${CMAKE_COMMAND} --build "${WIN64_BUILD_DIR}" --parallel   # also under make, which is serial by default
       BYPRODUCTS ${_dlls}
       COMMENT "Cross-compiling the win64 DLLs with ${MINGW_W64_GCC}"
       VERBATIM)
@@ -279,7 +279,8 @@ function(add_fmu_archive M V)
   # describe_<T> prints modelDescription.xml from the same variable table.
   add_executable(describe_${T} "${FRAMEWORK_DIR}/describe.c" "${FRAMEWORK_DIR}/variables.c")
   target_include_directories(describe_${T} PRIVATE "${CONFIG_DIR}" "${FRAMEWORK_DIR}" "${COMMON_DIR}" "${MDIR}")
-  target_compile_options(describe_${T} PRIVATE ${FMU_WARNINGS})
+  # a build-time tool: what it prints does not depend on optimisation, -O0 compiles it fastest
+  target_compile_options(describe_${T} PRIVATE ${FMU_WARNINGS} -O0)
   if(NOT WIN32)
     target_link_libraries(describe_${T} PRIVATE m)
   endif()
