@@ -7,6 +7,7 @@ import hashlib
 import json
 import platform
 from importlib import metadata
+from xml.etree import ElementTree
 
 import fmpy
 import numpy
@@ -16,7 +17,7 @@ from fmpy.model_description import read_model_description
 import orchestrator
 from orchestrator.cli import main
 from orchestrator.fmus import fmu_path
-from orchestrator.report.build import ENERGY_CHART_WIDTH_PX, FIGURE_CAPTIONS, png_size
+from orchestrator.report.build import ENERGY_CHART_WIDTH_PX, ENERGY_SECTIONS, FIGURE_CAPTIONS, png_size
 from orchestrator.traction.figures import FIGURE_FILES
 from report_page import ReportPage, shown_value
 
@@ -90,7 +91,7 @@ def test_the_report_is_one_self_contained_file(paper2_run):
     for link in page.links:
         assert link["href"].startswith("data:")
     for attributes in page.images:
-        assert attributes["src"].startswith("data:image/png;base64,")
+        assert attributes["src"].startswith(("data:image/png;base64,", "data:image/svg+xml;base64,"))
     assert "http://" not in html and "https://" not in html
     assert "src=\"file:" not in html and "url(" not in html
 
@@ -139,6 +140,18 @@ def test_the_energy_balance_table_holds_every_energy_term(paper2_run):
     assert share == pytest.approx(expected, rel=2e-3)
     chart = next(img for img in page.images if img.get("data-file") == "energy balance")
     assert int(chart["width"]) == ENERGY_CHART_WIDTH_PX
+    # one bar per energy term, its length in proportion to the term (and a zero-length
+    # term still shown as a sliver), its tooltip the term in MJ
+    svg = ElementTree.fromstring(base64.b64decode(chart["src"].split(",", 1)[1]))
+    bars = [r for r in svg.iter("{http://www.w3.org/2000/svg}rect") if r.find("{http://www.w3.org/2000/svg}title") is not None]
+    shown = {b.find("{http://www.w3.org/2000/svg}title").text.rsplit(": ", 1)[0]: b for b in bars}
+    labels = {label: summary[key] for _, rows_of in ENERGY_SECTIONS for key, label in rows_of
+              if summary.get(key) is not None and key != "energy_balance_residual_J"}
+    assert set(shown) == set(labels)
+    largest = max(labels.values(), key=abs)
+    px_per_j = float(shown[next(k for k, v in labels.items() if v == largest)].get("width")) / abs(largest)
+    for label, value in labels.items():
+        assert float(shown[label].get("width")) == pytest.approx(max(abs(value) * px_per_j, 0.5), abs=0.11), label
 
 
 def test_the_report_lists_components_and_changed_parameters(paper2_run):
