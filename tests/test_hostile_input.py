@@ -185,8 +185,10 @@ def test_a_recording_that_cannot_fit_in_memory_is_refused_before_running(tmp_pat
     (lambda d: d["components"].update(vehicle=42), "$.components.vehicle", "is not of type 'object'"),
     (lambda d: d.update(connections={"a": "b"}), "$.connections", "is not of type 'array'"),
     (lambda d: d["signals"]["rail"].update(values="0 1 2"), "$.signals.rail.values", "is not of type 'array'"),
+    (lambda d: d["components"]["vehicle"].update(fmu="x" * 300 + ".fmu"), "$.components.vehicle.fmu",
+     "File name too long"),                                   # over the file system's 255 bytes a name
     (lambda d: d["components"]["vehicle"].update(fmu="x" * 5000 + ".fmu"), "$.components.vehicle.fmu",
-     "File name too long"),
+     "of 5004 characters"),                                   # over any path's 4096
     (lambda d: d.update(description=nest(500)), "$.description", f"nested more than {MAX_NESTING} levels"),
     (lambda d: d.update(plots=["14"]), "$.plots[0]", "is not of type 'integer'"),
     (lambda d: d["components"].update({"mötor": {"fmu": "MotorGroup"}}), "$.components", "does not match"),
