@@ -32,6 +32,7 @@ def two_supplies() -> dict:
                                                                "supply_b.i_load_1", "supply_b.i_load_2"]},
         },
         "algorithm": {"step_s": 0.001},
+        "recording": {"interval_s": 0.001},  # every step: the charge balance integrates over the 1 ms rows
     }
 
 
@@ -71,7 +72,7 @@ def test_valid_scenario_runs(tmp_path):
     supply_b, fed by a capacitor whose voltage falls, loses more charge than supply_a."""
     result = orchestrator.run(write(tmp_path, two_supplies()), out_dir=tmp_path / "out")
     assert result.complete
-    assert (tmp_path / "out" / "results.csv").is_file()
+    assert (tmp_path / "out" / "results.parquet").is_file()
     assert result.warnings == []
     d = result.data
     t = d.index.to_numpy()
