@@ -11,7 +11,7 @@ include("${CMAKE_CURRENT_SOURCE_DIR}/FmiPlatform.cmake")
 
 set(FMUS_SRC "${CMAKE_CURRENT_SOURCE_DIR}/../fmus_src" CACHE PATH "Folder of the FMU C sources")
 get_filename_component(FMUS_SRC "${FMUS_SRC}" ABSOLUTE)
-set(FMU_MODELS PowerSupply MotorGroup VehicleDynamics SlipController SignalSource CACHE STRING "Models to build (the four contract FMUs and the utility SignalSource)")
+set(FMU_MODELS PowerSupply MotorGroup VehicleDynamics SlipController SignalSource TractionNetwork CACHE STRING "Models to build (the four contract FMUs, the utility SignalSource and the supply network TractionNetwork)")
 set(FMU_OUTPUT_DIR "${CMAKE_CURRENT_BINARY_DIR}/fmus")
 set(FMU_INSTALL_DIR "orchestrator/fmus" CACHE STRING "Install destination of the .fmu files")
 # FMI versions to build; FMI 2.0 archives go to fmus/, FMI 3.0 archives to fmus/fmi3/.

@@ -16,8 +16,11 @@ MODEL_IDENTIFIERS = ("PowerSupply", "MotorGroup", "VehicleDynamics", "SlipContro
 #: Utility FMUs built alongside them (not part of the interface contract):
 #: ``SignalSource`` carries a scenario's signal tables into an SSP (orchestrator.ssp.writer).
 UTILITY_IDENTIFIERS = ("SignalSource",)
+#: Supply-network FMUs (docs/design.md#interface-contract): ``TractionNetwork``, a DC line
+#: with substations and many trains, swappable for the ideal source behind PowerSupply.
+NETWORK_IDENTIFIERS = ("TractionNetwork",)
 #: Every FMU this package builds.
-ALL_IDENTIFIERS = MODEL_IDENTIFIERS + UTILITY_IDENTIFIERS
+ALL_IDENTIFIERS = MODEL_IDENTIFIERS + UTILITY_IDENTIFIERS + NETWORK_IDENTIFIERS
 
 
 class FMUNotFoundError(FileNotFoundError):

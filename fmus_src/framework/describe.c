@@ -42,6 +42,7 @@ static const UnitDef UNITS[] = {
     {"N/(m/s)", 1, 0, -1, 0, 0, 0, 0, 0, 1}, {"N/m", 1, 0, -2, 0, 0, 0, 0, 0, 1},
     {"m2", 0, 2, 0, 0, 0, 0, 0, 0, 1},
     {"Ohm/s", 1, 2, -4, -2, 0, 0, 0, 0, 1},
+    {"Ohm/km", 1, 1, -3, -2, 0, 0, 0, 0, 0.001},
 };
 #define NUNITS (sizeof UNITS / sizeof UNITS[0])
 
