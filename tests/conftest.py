@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import pytest
 
-from orchestrator.fmus import MODEL_IDENTIFIERS, UTILITY_IDENTIFIERS, fmu_path as _fmu_path
+from orchestrator.fmus import ALL_IDENTIFIERS, fmu_path as _fmu_path
 
 
-@pytest.fixture(params=MODEL_IDENTIFIERS + UTILITY_IDENTIFIERS)
+@pytest.fixture(params=ALL_IDENTIFIERS)
 def model_identifier(request) -> str:
-    """Each built-in model identifier in turn (the four contract FMUs and the utility
-    SignalSource)."""
+    """Each built-in model identifier in turn (the four contract FMUs, the utility
+    SignalSource and the supply network TractionNetwork)."""
     return request.param
 
 

@@ -2,7 +2,8 @@
 shared by the conformance tests. Chosen so every model moves through its dynamics
 within a short stop time: pre-charge in PowerSupply, current and field loops in
 MotorGroup, slip and resistance in VehicleDynamics, the traction loop in
-SlipController, linear and step tables (time events) in SignalSource."""
+SlipController, linear and step tables (time events) in SignalSource, the energy
+integrals of a loaded line in TractionNetwork."""
 from __future__ import annotations
 
 import ctypes
@@ -66,6 +67,14 @@ EXERCISES = {
         },
         inputs={"x": 3.0},
         outputs=("y1", "y2"),
+    ),
+    # power mode, a motoring and a regenerating train between the default two 790 V
+    # substations 5 km apart: quasi-static outputs are constant, the energy integrals move
+    "TractionNetwork": Exercise(
+        stop_time=1.0, step=1e-3,
+        start_values={"train_mode": 1, "n_trains": 2},
+        inputs={"x_1": 1500.0, "p_1": 0.8e6, "x_2": 3500.0, "p_2": -0.3e6},
+        outputs=("e_substations", "e_loss_conductors", "e_substation_1", "e_traction"),
     ),
 }
 
