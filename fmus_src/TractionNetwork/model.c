@@ -123,42 +123,52 @@ static int item_present(const ModelData *m, int id) {
 
 /* ---- the band matrix: element (i, j), j <= i <= j + B, at band[i*(B+1) + i - j] ---- */
 
+/* The reference node (0 V): not an unknown; branches to it add to one diagonal only. */
+#define REF TN_MAX_UNKNOWNS
+
 static void band_add(double *band, int i, int j, double g) {
+    if (i == REF || j == REF) return;
     if (i < j) { int t = i; i = j; j = t; }
     band[i * (B + 1) + (i - j)] += g;
 }
 
 /* A branch of conductance g between unknowns a and c. */
 static void stamp(double *band, int a, int c, double g) {
+    if (a == REF) { band_add(band, c, c, g); return; }
+    if (c == REF) { band_add(band, a, a, g); return; }
     band_add(band, a, a, g);
     band_add(band, c, c, g);
     band_add(band, a, c, -g);
 }
 
-/* In-place L D L^T of the symmetric band matrix (D on the diagonal, L below it), then the
- * solution of G v = rhs into rhs. Returns 0 when a pivot is not positive enough. */
-static int band_solve(double *band, double *rhs, int n) {
+/* In-place L D L^T of the symmetric band matrix (1/D on the diagonal, L below it), then
+ * the solution of G v = rhs into rhs. Returns 0 when a pivot is not positive enough. */
+static int band_solve(double *band, double *rhs, int n, int bw) {
     for (int i = 0; i < n; i++) {
         double *ri = band + i * (B + 1);
-        int j0 = i - B < 0 ? 0 : i - B;
-        double diag = ri[0], w[B];
+        int j0 = i - bw < 0 ? 0 : i - bw;
+        double diag = ri[0], w[B], d = ri[0];
         for (int j = j0; j < i; j++) {
             const double *rj = band + j * (B + 1);
             double s = ri[i - j];
             for (int p = j0; p < j; p++) s -= w[p - j0] * rj[j - p];
             w[j - j0] = s;                 /* L(i,j) d_j */
-            ri[i - j] = s / rj[0];          /* L(i,j) */
+            ri[i - j] = s * rj[0];          /* L(i,j), rj[0] = 1/d_j */
+            d -= s * ri[i - j];
         }
-        for (int j = j0; j < i; j++) ri[0] -= w[j - j0] * ri[i - j];
-        if (!(ri[0] > TN_PIVOT_MIN * diag)) return 0;
+        if (!(d > TN_PIVOT_MIN * diag)) return 0;
+        ri[0] = 1.0 / d;
     }
     for (int i = 0; i < n; i++) {
         const double *ri = band + i * (B + 1);
-        for (int j = i - B < 0 ? 0 : i - B; j < i; j++) rhs[i] -= ri[i - j] * rhs[j];
+        double s = rhs[i];
+        for (int j = i - bw < 0 ? 0 : i - bw; j < i; j++) s -= ri[i - j] * rhs[j];
+        rhs[i] = s;
     }
     for (int i = n - 1; i >= 0; i--) {
-        rhs[i] /= band[i * (B + 1)];
-        for (int q = i + 1; q <= i + B && q < n; q++) rhs[i] -= band[q * (B + 1) + (q - i)] * rhs[q];
+        double s = rhs[i] * band[i * (B + 1)];
+        for (int q = i + 1; q <= i + bw && q < n; q++) s -= band[q * (B + 1) + (q - i)] * rhs[q];
+        rhs[i] = s;
     }
     return 1;
 }
@@ -251,16 +261,18 @@ static void build_layout(const ModelData *m, Layout *L) {
         if (g < 0 || x - L->node_pos[g] > TN_MERGE) {
             g++;
             L->node_pos[g] = x;
-            L->rail[g] = -1;
         }
         L->node_of[a] = g;
     }
     L->n_nodes = g + 1;
+    for (g = 0; g < L->n_nodes; g++) L->rail[g] = nt == 1; /* here: the node has a busbar */
+    for (int a = 0; a < L->n_items; a++)
+        if (!item_is_train(L->item[a])) L->rail[L->node_of[a]] = 1;
     for (g = 0; g < L->n_nodes; g++) {
-        int bus = nt == 1;
-        for (int a = 0; a < L->n_items; a++)
-            if (L->node_of[a] == g && !item_is_train(L->item[a])) bus = 1;
-        L->rail[g] = u++;
+        int bus = L->rail[g];
+        /* one track: the rail is the reference and the contact unknown is the line voltage
+         * (below) */
+        L->rail[g] = nt == 1 ? REF : u++;
         for (int t = 0; t < nt; t++) L->contact[g][t] = bus ? u : u + t;
         u += bus ? 1 : nt;
     }
@@ -273,6 +285,15 @@ static void build_layout(const ModelData *m, Layout *L) {
     }
 }
 
+/* Resistance per km of a contact-line branch. With one track the contact line and the
+ * rail carry the same current in opposite directions between any two nodes (a cut
+ * through the line crosses only them, and the network is floating), so the pantograph
+ * voltages are exactly those of one conductor of r_contact + r_rail with the rail as the
+ * reference: a tridiagonal system of one unknown per node. */
+static double contact_loop_resistance(const ModelData *m) {
+    return m->n_tracks == 1 ? m->r_contact + m->r_rail : m->r_contact;
+}
+
 /* Conductor branches and the reference tie: the part of G that does not change. */
 static void stamp_conductors(const ModelData *m, const Layout *L, double *band) {
     memset(band, 0, sizeof(double) * (size_t)L->n_unknowns * (B + 1));
@@ -281,7 +302,7 @@ static void stamp_conductors(const ModelData *m, const Layout *L, double *band) 
         double d_km = (L->node_pos[g + 1] - L->node_pos[g]) * 1e-3;
         stamp(band, L->rail[g], L->rail[g + 1], 1.0 / (m->r_rail * d_km));
         for (int t = 0; t < m->n_tracks; t++)
-            stamp(band, L->contact[g][t], L->contact[g + 1][t], 1.0 / (m->r_contact * d_km));
+            stamp(band, L->contact[g][t], L->contact[g + 1][t], 1.0 / (contact_loop_resistance(m) * d_km));
     }
 }
 
@@ -293,7 +314,7 @@ static double conductor_losses(const ModelData *m, const Layout *L, const double
         p += dv * dv / (m->r_rail * d_km);
         for (int t = 0; t < m->n_tracks; t++) { /* a busbar node: the same unknown for every track */
             dv = v[L->contact[g + 1][t]] - v[L->contact[g][t]];
-            p += dv * dv / (m->r_contact * d_km);
+            p += dv * dv / (contact_loop_resistance(m) * d_km);
         }
     }
     return p;
@@ -326,7 +347,7 @@ static int solve_network(ModelData *m) {
     int have_prev = 0;
     const int power = m->train_mode == 1;
     const int max_solves = power ? TN_NEWTON_MAX(m) : 2 * m->n_substations + 1;
-    int solves = 0, done = 0, flat_fallback = 0;
+    int solves = 0, done = 0, flat_fallback = 0, ok;
     double u_cold = 0.0; /* start of a train with no previous voltage: the highest no-load voltage */
 
     sort_items(m, &L);
@@ -377,7 +398,9 @@ static int solve_network(ModelData *m) {
             v[L.minus[a]] += i0;
         }
         solves++;
-        if (!band_solve(band, v, L.n_unknowns)) {
+        ok = band_solve(band, v, L.n_unknowns, m->n_tracks == 1 ? 1 : B);
+        v[REF] = 0.0;
+        if (!ok) {
             if (power && !flat_fallback) { flat_fallback = 1; continue; }
             m->solver_iterations = solves;
             return 0;
@@ -529,23 +552,28 @@ bool model_event_update(ModelData *m) {
     return false;
 }
 
-static int is_train_field(ValueReference vr, const size_t *offsets, int *index) {
-    for (int i = 0; i < NT; i++)
-        if (MODEL_VARS[vr].offset == offsets[i]) { *index = i; return 1; }
-    return 0;
+/* The train a value reference belongs to and which of its inputs it is: the table lists
+ * each train's five inputs together (x, track, active, i, p; TN_TRAIN_INPUTS). */
+enum { FIELD_X, FIELD_TRACK };
+static int train_input(ValueReference vr, int *field) {
+    int k = (int)vr - (int)VR_x_1;
+    if (k < 0 || k >= 5 * NT) return -1;
+    *field = k % 5;
+    return k / 5;
 }
 
 const char *model_validate(const ModelData *m, ValueReference vr, double value, char *msg, size_t n) {
-    int i;
+    int i, field;
     if (vr != NUMBER_OF_VARIABLES) {
         /* Inputs set after initialization: checked against the line at once. */
         if (!m->in.ready) return NULL;
-        if (is_train_field(vr, OFF_X, &i) && value > m->line_length) {
+        i = train_input(vr, &field);
+        if (i >= 0 && field == FIELD_X && value > m->line_length) {
             snprintf(msg, n, "train %d is at x_%d = %g m, beyond the end of the line (line_length = %g m)", i + 1,
                      i + 1, value, m->line_length);
             return msg;
         }
-        if (is_train_field(vr, OFF_TRACK, &i) && value > m->n_tracks) {
+        if (i >= 0 && field == FIELD_TRACK && value > m->n_tracks) {
             snprintf(msg, n, "train %d is on track_%d = %g, but the line has n_tracks = %d", i + 1, i + 1, value,
                      m->n_tracks);
             return msg;

@@ -184,8 +184,8 @@ typedef struct {
     double cached_inputs[TN_MAX_TRAINS * 5];
     /* workspace of one evaluation (overwritten before it is read) */
     double band[TN_MAX_UNKNOWNS * (TN_BAND + 1)];
-    double rhs[TN_MAX_UNKNOWNS];
-    double v_prev[TN_MAX_UNKNOWNS];
+    double rhs[TN_MAX_UNKNOWNS + 1]; /* and the reference node, 0 V */
+    double v_prev[TN_MAX_UNKNOWNS + 1];
 } ModelInternal;
 
 #endif
