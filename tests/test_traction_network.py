@@ -264,7 +264,7 @@ def check_solution(case: dict, out: dict) -> None:
     mode = case["train_mode"]
     assert out["converged"]
     if mode == 0:
-        assert out["solver_iterations"] <= 2 * len(subs) + 1
+        assert out["solver_iterations"] <= 2 * len(subs) + 2
     on = [k for k, s in enumerate(subs) if s["in_service"]]
     i_sub = out["i_substation"][on]
     u_sub = out["u_substation"][on]
@@ -321,12 +321,15 @@ def test_fuzz_kirchhoff_complementarity_energy(fmu, mode):
     assert checked >= 40
 
 
-def test_warm_start_gives_the_same_solution_as_a_cold_one(fmu):
-    """One instance moved through a sequence of loads (warm starts) agrees with a fresh
-    instance at each point."""
-    rng = np.random.default_rng(7)
-    case = random_case(rng, 1)
-    case["trains"] = [{"x": float(x), "track": 1, "p": 0.0} for x in rng.uniform(0, case["line_length"], 8)]
+@pytest.mark.parametrize("mode", [0, 1])
+def test_warm_start_gives_the_same_solution_as_a_cold_one(fmu, mode):
+    """One instance moved through a sequence of loads (warm starts: diode states and
+    voltages from the previous evaluation, including a start from a no-load line where
+    every busbar sits exactly at its no-load voltage) agrees with a fresh instance at
+    each point."""
+    rng = np.random.default_rng(7 + mode)
+    case = random_case(rng, mode)
+    case["trains"] = [{"x": float(x), "track": 1, "p": 0.0, "i": 0.0} for x in rng.uniform(0, case["line_length"], 8)]
     case["n_tracks"] = 1
     net = Network(fmu, case, "warm")
     try:
@@ -334,9 +337,14 @@ def test_warm_start_gives_the_same_solution_as_a_cold_one(fmu):
             for t in case["trains"]:
                 t["x"] = float(np.clip(t["x"] + rng.uniform(-300, 300), 0, case["line_length"]))
                 t["p"] = float(rng.uniform(-1e6, 1e6))
+                t["i"] = float(rng.uniform(-400, 1200))
+            if sum(t["i"] for t in case["trains"]) <= 0:  # current mode: a net load has a return
+                case["trains"][0]["i"] += 1000.0 - sum(t["i"] for t in case["trains"])
             net.set_trains(case["trains"])
             warm = net.result()
             cold = run(fmu, case)
+            assert warm["converged"] and cold["converged"]
             assert warm["u"] == pytest.approx(cold["u"], abs=1e-6)
+            check_solution(case, warm)
     finally:
         net.close()

@@ -42,6 +42,8 @@
  *    only when u_k < E_k. So each diode flips at most twice (blocked -> conducting ->
  *    blocked), the set changes at every pass that is not the last, and there are at most
  *    2 n_substations + 1 passes. The last pass flips nothing: every condition holds.
+ *  - A warm start whose blocked set leaves no return path (a singular G) is dropped for
+ *    the start with every diode conducting, which is regular: one solve more.
  * The fuzz test (tests/test_traction_network.py) checks the conditions and the bound on
  * random networks.
  *
@@ -346,8 +348,8 @@ static int solve_network(ModelData *m) {
     double *band = m->in.band, *v = m->in.rhs, *v_prev = m->in.v_prev;
     int have_prev = 0;
     const int power = m->train_mode == 1;
-    const int max_solves = power ? TN_NEWTON_MAX(m) : 2 * m->n_substations + 1;
-    int solves = 0, done = 0, flat_fallback = 0, ok;
+    const int max_solves = power ? TN_NEWTON_MAX(m) : 2 * m->n_substations + 2;
+    int solves = 0, done = 0, flat_fallback = 0, restarted = 0, ok;
     double u_cold = 0.0; /* start of a train with no previous voltage: the highest no-load voltage */
 
     sort_items(m, &L);
@@ -365,7 +367,7 @@ static int solve_network(ModelData *m) {
             double E = REAL_AT(m, OFF_SVOLT[id]);
             u_port[a] = REAL_AT(m, OFF_SU[id]);
             if (!isfinite(u_port[a])) u_port[a] = 0.0;
-            state[a] = INT_AT(m, OFF_SREV[id]) || u_port[a] < E;
+            state[a] = INT_AT(m, OFF_SREV[id]) || u_port[a] <= E;
         }
     }
     while (!done) {
@@ -402,6 +404,15 @@ static int solve_network(ModelData *m) {
         v[REF] = 0.0;
         if (!ok) {
             if (power && !flat_fallback) { flat_fallback = 1; continue; }
+            if (!power && !restarted) {
+                /* a warm start with every diode blocked has no return path: start again
+                 * from all conducting, a start from which the system is regular while a
+                 * substation is in service */
+                restarted = 1;
+                for (int a = 0; a < L.n_items; a++)
+                    if (!item_is_train(L.item[a])) state[a] = 1;
+                continue;
+            }
             m->solver_iterations = solves;
             return 0;
         }
