@@ -14,7 +14,7 @@ import numpy as np
 
 from fmu_exercise import Loaded
 
-LINE_KEYS = ("line_length", "n_tracks", "r_contact", "r_rail", "train_mode", "u_limit", "u_min1", "u_max1")
+LINE_KEYS = ("line_length", "n_tracks", "r_contact", "r_rail", "train_mode", "u_limit", "u_min1", "u_max1", "thevenin")
 
 
 class Network:

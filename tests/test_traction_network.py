@@ -203,15 +203,53 @@ def test_substation_out_of_service(fmu):
     assert [out["i_substation"][0], out["i_substation"][2]] == pytest.approx(list(ref["i_sub"]), abs=1e-7)
 
 
-def test_current_with_no_return_is_an_error(fmu):
-    """Current mode, a regenerating train and only diode substations: the current has no
-    path (every diode would block); the FMU fails the evaluation instead of returning
-    numbers."""
-    case = {"line_length": 5000.0, "substations": [{"position": 0.0, "voltage": 750.0, "resistance": 0.03}],
-            "trains": [{"x": 1000.0, "i": -100.0}]}
-    from fmpy.fmi1 import FMICallException
-    with pytest.raises(FMICallException, match="ExitInitializationMode"):
-        Network(fmu, case)
+def test_regenerated_current_is_limited_to_what_the_line_takes(fmu):
+    """Current mode, diode substations only: the trains' net current cannot be negative.
+    Alone, a train regenerating 100 A feeds nothing (the line sits at its no-load voltage,
+    every substation at 0 A); next to a train drawing 60 A it feeds 60 A, every
+    substation blocked."""
+    subs = [{"position": 0.0, "voltage": 750.0, "resistance": 0.03}]
+    out = run(fmu, {"line_length": 5000.0, "substations": subs, "trains": [{"x": 1000.0, "i": -100.0}]})
+    assert out["i_line"][0] == 0.0 and out["i_substation"][0] == pytest.approx(0.0, abs=1e-9)
+    assert out["u"][0] == pytest.approx(750.0, abs=1e-9)
+    case = {"line_length": 5000.0, "substations": subs, "trains": [{"x": 1000.0, "i": -100.0}, {"x": 3000.0, "i": 60.0}]}
+    out = run(fmu, case)
+    assert out["i_line"] == pytest.approx([-60.0, 60.0], abs=1e-9)
+    assert out["i_substation"][0] == pytest.approx(0.0, abs=1e-9)
+    # the pantographs differ by the drop of 60 A over 2 km of 0.149 Ohm/km
+    assert out["u"][0] - out["u"][1] == pytest.approx(60.0 * 0.149 * 2.0, abs=1e-9)
+
+
+def test_thevenin_equivalent_per_train(fmu):
+    """thevenin = true: one train between the two default substations sees
+    u_oc = E and r_th = R_eq(x) (the closed form above); with a second train drawing,
+    u_oc falls by r_transfer * i_2 and r_th stays (linear network, states unchanged), and
+    the equivalent reproduces the solved voltage, u = u_oc - r_th i. i_min: minus the
+    other trains' net draw (diode substations)."""
+    case = two_substation_case(2500.0, 0.0, train_mode=0, thevenin=True)
+    case["trains"] = [{"x": 2500.0, "i": 300.0}]
+    net = Network(fmu, case)
+    try:
+        u_oc, r_th, i_min = net.get(["u_oc_1", "r_th_1", "i_min_1"])
+    finally:
+        net.close()
+    assert r_th == pytest.approx(r_eq(2.5), rel=1e-12)
+    assert u_oc == pytest.approx(E, rel=1e-12)
+    assert i_min == 0.0
+    case["trains"].append({"x": 4000.0, "i": 200.0})
+    net = Network(fmu, case)
+    try:
+        out = net.result()
+        u_oc, r_th, i_min = net.get(["u_oc_1", "r_th_1", "i_min_1"])
+    finally:
+        net.close()
+    assert r_th == pytest.approx(r_eq(2.5), rel=1e-12)
+    assert out["u"][0] == pytest.approx(u_oc - r_th * 300.0, abs=1e-9)
+    assert i_min == pytest.approx(-200.0, abs=1e-12)
+    # transfer resistance between 2.5 km and 4 km of the two-end-fed line
+    r_a, r_b = R_S + R_KM * 2.5, R_S + R_KM * 1.0  # to the left end from 2.5 km; to the right end from 4 km
+    r_transfer = r_a * r_b / (2 * R_S + R_KM * L_KM)
+    assert u_oc == pytest.approx(E - r_transfer * 200.0, abs=1e-9)
 
 
 # ---- energy integrals ---------------------------------------------------------------

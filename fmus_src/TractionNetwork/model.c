@@ -86,6 +86,9 @@
 #define O_iline(X_, i) offsetof(ModelData, i_line_##i),
 #define O_pline(X_, i) offsetof(ModelData, p_line_##i),
 #define O_pbrake(X_, i) offsetof(ModelData, p_brake_resistor_##i),
+#define O_uoc(X_, i) offsetof(ModelData, u_oc_##i),
+#define O_rth(X_, i) offsetof(ModelData, r_th_##i),
+#define O_imin(X_, i) offsetof(ModelData, i_min_##i),
 static const size_t OFF_X[NT] = {TN_FOR_TRAINS(O_x, _)};
 static const size_t OFF_TRACK[NT] = {TN_FOR_TRAINS(O_track, _)};
 static const size_t OFF_ACTIVE[NT] = {TN_FOR_TRAINS(O_active, _)};
@@ -95,6 +98,9 @@ static const size_t OFF_U[NT] = {TN_FOR_TRAINS(O_u, _)};
 static const size_t OFF_ILINE[NT] = {TN_FOR_TRAINS(O_iline, _)};
 static const size_t OFF_PLINE[NT] = {TN_FOR_TRAINS(O_pline, _)};
 static const size_t OFF_PBRAKE[NT] = {TN_FOR_TRAINS(O_pbrake, _)};
+static const size_t OFF_UOC[NT] = {TN_FOR_TRAINS(O_uoc, _)};
+static const size_t OFF_RTH[NT] = {TN_FOR_TRAINS(O_rth, _)};
+static const size_t OFF_IMIN[NT] = {TN_FOR_TRAINS(O_imin, _)};
 #define O_spos(X_, k) offsetof(ModelData, substation_##k##_position),
 #define O_svolt(X_, k) offsetof(ModelData, substation_##k##_voltage),
 #define O_sres(X_, k) offsetof(ModelData, substation_##k##_resistance),
@@ -143,9 +149,9 @@ static void stamp(double *band, int a, int c, double g) {
     band_add(band, a, c, -g);
 }
 
-/* In-place L D L^T of the symmetric band matrix (1/D on the diagonal, L below it), then
- * the solution of G v = rhs into rhs. Returns 0 when a pivot is not positive enough. */
-static int band_solve(double *band, double *rhs, int n, int bw) {
+/* In-place L D L^T of the symmetric band matrix of half-bandwidth bw (1/D on the
+ * diagonal, L below it). Returns 0 when a pivot is not positive enough. */
+static int band_factor(double *band, int n, int bw) {
     for (int i = 0; i < n; i++) {
         double *ri = band + i * (B + 1);
         int j0 = i - bw < 0 ? 0 : i - bw;
@@ -161,6 +167,11 @@ static int band_solve(double *band, double *rhs, int n, int bw) {
         if (!(d > TN_PIVOT_MIN * diag)) return 0;
         ri[0] = 1.0 / d;
     }
+    return 1;
+}
+
+/* The solution of G v = rhs into rhs, G factored by band_factor. */
+static void band_substitute(const double *band, double *rhs, int n, int bw) {
     for (int i = 0; i < n; i++) {
         const double *ri = band + i * (B + 1);
         double s = rhs[i];
@@ -172,7 +183,6 @@ static int band_solve(double *band, double *rhs, int n, int bw) {
         for (int q = i + 1; q <= i + bw && q < n; q++) s -= band[q * (B + 1) + (q - i)] * rhs[q];
         rhs[i] = s;
     }
-    return 1;
 }
 
 /* ---- train laws (power mode) --------------------------------------------------------- */
@@ -328,6 +338,9 @@ static void set_all_outputs(ModelData *m, double value) {
         REAL_AT(m, OFF_ILINE[i]) = value;
         REAL_AT(m, OFF_PLINE[i]) = value;
         REAL_AT(m, OFF_PBRAKE[i]) = value;
+        REAL_AT(m, OFF_UOC[i]) = value;
+        REAL_AT(m, OFF_RTH[i]) = value;
+        REAL_AT(m, OFF_IMIN[i]) = value;
     }
     for (int k = 0; k < NS; k++) {
         REAL_AT(m, OFF_SI[k]) = value;
@@ -349,7 +362,9 @@ static int solve_network(ModelData *m) {
     int have_prev = 0;
     const int power = m->train_mode == 1;
     const int max_solves = power ? TN_NEWTON_MAX(m) : 2 * m->n_substations + 2;
-    int solves = 0, done = 0, flat_fallback = 0, restarted = 0, ok;
+    int solves = 0, done = 0, flat_fallback = 0, restarted = 0, ok, receptive = 0;
+    const int bw = m->n_tracks == 1 ? 1 : B;
+    double i_cur[TN_MAX_ITEMS], draw = 0.0, feed = 0.0;
     double u_cold = 0.0; /* start of a train with no previous voltage: the highest no-load voltage */
 
     sort_items(m, &L);
@@ -370,6 +385,24 @@ static int solve_network(ModelData *m) {
             state[a] = INT_AT(m, OFF_SREV[id]) || u_port[a] <= E;
         }
     }
+    /* Current mode: with no reversible substation the line returns current only through
+     * the rectifiers, so the trains' net current cannot be negative; if it is, the
+     * regenerating trains' currents are scaled down together to what the others draw
+     * (the rest cannot flow: a train's line current is then limited by i_min, its
+     * Thevenin output). */
+    for (int a = 0; a < L.n_items; a++) {
+        int id = L.item[a];
+        if (!item_is_train(id)) {
+            receptive |= INT_AT(m, OFF_SREV[id]);
+            continue;
+        }
+        i_cur[a] = power ? 0.0 : REAL_AT(m, OFF_I[id - NS]);
+        if (i_cur[a] > 0) draw += i_cur[a];
+        else feed -= i_cur[a];
+    }
+    if (!power && !receptive && feed > draw)
+        for (int a = 0; a < L.n_items; a++)
+            if (item_is_train(L.item[a]) && i_cur[a] < 0) i_cur[a] *= draw / feed;
     while (!done) {
         if (solves == max_solves) {
             m->solver_iterations = solves;
@@ -386,7 +419,7 @@ static int solve_network(ModelData *m) {
                     i0 = -g * REAL_AT(m, OFF_SVOLT[id]);
                 }
             } else if (!power) {
-                i0 = REAL_AT(m, OFF_I[id - NS]);
+                i0 = i_cur[a];
             } else {
                 double P = REAL_AT(m, OFF_P[id - NS]), u0 = u_port[a], s;
                 double i = train_current(m, P, u0, &s, &state[a]);
@@ -400,7 +433,8 @@ static int solve_network(ModelData *m) {
             v[L.minus[a]] += i0;
         }
         solves++;
-        ok = band_solve(band, v, L.n_unknowns, m->n_tracks == 1 ? 1 : B);
+        ok = band_factor(band, L.n_unknowns, bw);
+        if (ok) band_substitute(band, v, L.n_unknowns, bw);
         v[REF] = 0.0;
         if (!ok) {
             if (power && !flat_fallback) { flat_fallback = 1; continue; }
@@ -491,7 +525,7 @@ static int solve_network(ModelData *m) {
                     i = train_current(m, P, u, &s, &seg);
                     if (P < 0) pb = u * i - P; /* what the line did not take of the regenerated P */
                 } else {
-                    i = REAL_AT(m, OFF_I[t]);
+                    i = i_cur[a];
                 }
                 REAL_AT(m, OFF_U[t]) = u;
                 REAL_AT(m, OFF_ILINE[t]) = i;
@@ -507,6 +541,28 @@ static int solve_network(ModelData *m) {
         m->p_traction = p_trains - p_brake;
         m->p_loss_substations = p_loss_sub;
         m->p_loss_conductors = L.n_nodes > 0 ? conductor_losses(m, &L, v) : 0.0;
+    }
+    if (m->thevenin && !power) {
+        /* Each train's Thevenin equivalent at the solved diode states: r_th is the port
+         * voltage for a unit current into the contact line and out of the rails there
+         * (one substitution with the factors of the last solve, whose states held). */
+        double net = 0.0;
+        for (int a = 0; a < L.n_items; a++)
+            if (item_is_train(L.item[a])) net += i_cur[a];
+        for (int a = 0; a < L.n_items; a++) {
+            int id = L.item[a], t = id - NS;
+            double *z = m->in.v_prev, r;
+            if (!item_is_train(id)) continue;
+            memset(z, 0, sizeof(double) * (size_t)(TN_MAX_UNKNOWNS + 1));
+            z[L.plus[a]] += 1.0;
+            z[L.minus[a]] -= 1.0;
+            band_substitute(band, z, L.n_unknowns, bw);
+            z[REF] = 0.0;
+            r = z[L.plus[a]] - z[L.minus[a]];
+            REAL_AT(m, OFF_RTH[t]) = r;
+            REAL_AT(m, OFF_UOC[t]) = REAL_AT(m, OFF_U[t]) + r * i_cur[a];
+            REAL_AT(m, OFF_IMIN[t]) = receptive ? -1e5 : -fmax(0.0, net - i_cur[a]);
+        }
     }
     return 1;
 }

@@ -95,7 +95,13 @@
     X(T_REAL, p_line_##i, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", \
       "Train " #i ": power taken from the line, u_" #i "*i_line_" #i " (negative = fed back)") \
     X(T_REAL, p_brake_resistor_##i, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", \
-      "Train " #i ", train_mode 1: regenerated power the line cannot take, burnt in the train's braking resistor (p_line_" #i " - p_" #i " when clamped at u_max1)")
+      "Train " #i ", train_mode 1: regenerated power the line cannot take, burnt in the train's braking resistor (p_line_" #i " - p_" #i " when clamped at u_max1)") \
+    X(T_REAL, u_oc_##i, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "V", \
+      "Train " #i ", thevenin: open-circuit pantograph voltage of the network at x_" #i " (its diode states as solved), u_" #i " + r_th_" #i "*i_line_" #i " (connect to PowerSupply.u_line)") \
+    X(T_REAL, r_th_##i, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "Ohm", \
+      "Train " #i ", thevenin: driving-point resistance of the network at the pantograph (connect to PowerSupply.r_source)") \
+    X(T_REAL, i_min_##i, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", \
+      "Train " #i ", thevenin: most negative current the line can take from this train, minus the other trains' net draw when no substation is reversible, -1e5 otherwise (connect to PowerSupply.i_line_min)")
 
 /* X(type, name, causality, variability, initial, start, min, max, unit, description) */
 #define MODEL_VARIABLES(X) \
@@ -119,6 +125,8 @@
       "train_mode 1: pantograph voltage at which a motoring train's power has fallen to 0 (below u_limit)") \
     X(T_REAL, u_max1, C_PARAMETER, V_FIXED, I_EXACT, 900, 1, 1e4, "V", \
       "train_mode 1: pantograph voltage at which a regenerating train is clamped; the power the line cannot take goes to its braking resistor") \
+    X(T_BOOLEAN, thevenin, C_PARAMETER, V_FIXED, I_EXACT, 0, 0, 1, "", \
+      "train_mode 0: also give each train's Thevenin equivalent (u_oc, r_th, i_min) for a dynamic train whose PowerSupply takes its line current against it (one extra O(nodes) solve per train)") \
     TN_FOR_SUBSTATIONS(TN_SUBSTATION_PARAMETERS, X) \
     TN_FOR_TRAINS(TN_TRAIN_INPUTS, X) \
     TN_FOR_TRAINS(TN_TRAIN_OUTPUTS, X) \
