@@ -14,6 +14,10 @@ void model_init(ModelData *m) {
 
 void model_calculate(ModelData *m) {
     const double r_series = m->contactor_closed ? m->R1 : m->R1 + m->r_precharge;
+    /* The pantograph voltage: u_line behind the supply's source resistance (0 unless a
+     * network's Thevenin equivalent is connected; then the line current is integrated
+     * against the network's resistance inside this FMU, not delayed by the exchange). */
+    const double u_pantograph = m->u_line - m->r_source * m->i_line;
     double di, i_br, duty, p_loss;
 
     /* Averaged braking chopper: conducts in proportion to how far v_dc is above the
@@ -23,16 +27,20 @@ void model_calculate(ModelData *m) {
     i_br = duty * m->v_dc / m->r_brake;
 
     /* Line inductor: L1 di/dt = u_line - r_series*i - v_dc (Eq 17 in the time domain). */
-    di = (m->u_line - r_series * m->i_line - m->v_dc) / m->L1;
+    di = (u_pantograph - r_series * m->i_line - m->v_dc) / m->L1;
     if (!m->receptive_line && m->i_line <= 0.0 && di < 0.0) {
         /* The line diode blocks reverse current: hold the current at zero. */
         di = -m->i_line / (m->L1 / r_series);
+    } else if (m->i_line <= m->i_line_min && di < 0.0) {
+        /* The supply takes no more reverse current (its rectifiers block): hold the
+         * current at i_line_min, as the line diode above holds it at 0. */
+        di = -(m->i_line - m->i_line_min) / (m->L1 / (r_series + m->r_source));
     }
     m->der_i_line = di;
     /* Capacitor: C dv/dt = i_line - i_load_1 - i_load_2 - i_chopper. */
     m->der_v_dc = (m->i_line - m->i_load_1 - m->i_load_2 - i_br) / m->C;
 
-    m->p_line = m->u_line * m->i_line;
+    m->p_line = u_pantograph * m->i_line;
     p_loss = r_series * m->i_line * m->i_line;
     m->der_e_line = m->p_line;
     m->der_e_regen = m->i_line < 0 ? -m->p_line : 0.0;

@@ -15,7 +15,13 @@
  * resistor makes the line current's eigenvalue -(R1 + r_precharge)/L1 = -20 350 1/s,
  * so solver_step_precharge = 2e-5 s (|h*lambda| = 0.4) while the contactor is open. */
 #define MODEL_SOLVER_STEP 1e-3
-#define MODEL_SOLVER_STEP_NOW(m) ((m)->contactor_closed ? (m)->solver_step : (m)->solver_step_precharge)
+/* A source resistance r_source adds -(R1 + r_source)/L1 to the line current's eigenvalue:
+ * the step is held within 2 L1/(R1 + r_source) (|h*lambda| <= 2); with r_source = 0 that
+ * is 20 ms; unconnected (0) the step is solver_step unchanged. These inputs come last in
+ * the table, so the value references of the others are those they always had. */
+#define MODEL_SOLVER_STEP_NOW(m) \
+    (!(m)->contactor_closed ? (m)->solver_step_precharge \
+     : (m)->r_source > 0.0  ? fmin((m)->solver_step, 2.0 * (m)->L1 / ((m)->R1 + (m)->r_source)) : (m)->solver_step)
 #define MODEL_SOLVER_STEP_REASON ". Used with the contactor closed: the fastest eigenvalue is then -50 +- 225j 1/s (L1-C resonance), so 1 ms is stable (ode5 to about 14 ms) and accurate to about 2e-7 of the ringing per step; during the pre-charge solver_step_precharge applies"
 #define MODEL_DEFAULT_STOP_TIME 3.0
 #define MODEL_DEFAULT_STEP_SIZE 1e-3
@@ -42,11 +48,11 @@
     X(T_REAL, v_chopper_full, C_PARAMETER, V_FIXED, I_EXACT, 900, 0, INF, "V", "Capacitor voltage at which the braking chopper conducts fully (the cap on v_dc)") \
     X(T_REAL, v_dc, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "V", "Filter-capacitor (DC-link) voltage (state; starts at v_dc_start)") \
     X(T_REAL, i_line, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", "Line current into the vehicle, negative when regenerating into the line (state; starts at i_line_start)") \
-    X(T_REAL, e_line, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Net energy taken from the line, integral of u_line*i_line") \
-    X(T_REAL, e_regen, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy returned to the line, integral of u_line*max(0, -i_line)") \
+    X(T_REAL, e_line, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Net energy taken from the line, integral of p_line") \
+    X(T_REAL, e_regen, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy returned to the line, integral of max(0, -p_line)") \
     X(T_REAL, e_brake_resistor, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy dissipated in the braking resistor") \
     X(T_REAL, e_loss_line, C_OUTPUT, V_CONTINUOUS, I_EXACT, 0, -INF, INF, "J", "Energy dissipated in R1 and in the charging resistor") \
-    X(T_REAL, p_line, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Power from the line, u_line*i_line") \
+    X(T_REAL, p_line, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Power from the line at the pantograph, (u_line - r_source*i_line)*i_line (u_line*i_line when r_source is unconnected)") \
     X(T_REAL, i_brake_resistor, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "A", "Average current through the braking chopper and resistor") \
     X(T_REAL, duty_chopper, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, 0, 1, "1", "Duty cycle of the braking chopper") \
     X(T_REAL, e_capacitor, C_OUTPUT, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "J", "Energy stored in the filter capacitor, C*v_dc^2/2") \
@@ -58,7 +64,9 @@
     X(T_REAL, der_e_line, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_line") \
     X(T_REAL, der_e_regen, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_regen") \
     X(T_REAL, der_e_brake_resistor, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_brake_resistor") \
-    X(T_REAL, der_e_loss_line, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_loss_line")
+    X(T_REAL, der_e_loss_line, C_LOCAL, V_CONTINUOUS, I_CALCULATED, 0, -INF, INF, "W", "Derivative of e_loss_line") \
+    X(T_REAL, r_source, C_INPUT, V_CONTINUOUS, I_NONE, 0, 0, 1e3, "Ohm", "Source resistance of the line behind u_line (a supply network's Thevenin r_th at the pantograph, TractionNetwork.r_th_<i>; u_line is then its open-circuit voltage); unconnected 0: u_line is the pantograph voltage") \
+    X(T_REAL, i_line_min, C_INPUT, V_CONTINUOUS, I_NONE, -1e5, -1e5, 0, "A", "Most negative line current the supply can take (TractionNetwork.i_min_<i>: 0 when its rectifiers block and no other train draws); below it the line current is held there, as the line diode of receptive_line = false holds it at 0. Unconnected -1e5 A: no limit")
 
 /* Outputs without direct feedthrough: D(output) from the states alone, see model.h. */
 #define MODEL_OUTPUT_DEPENDENCIES(D) D(e_capacitor) D(e_inductor)
