@@ -46,7 +46,8 @@ class Network:
             values[f"active_{i}"] = t.get("active", True)
             values[f"i_{i}"] = t.get("i", 0.0)
             values[f"p_{i}"] = t.get("p", 0.0)
-        self.fmu.set_values(self.s, values)
+        # (a twin may leave out inputs the case does not use, e.g. track and p)
+        self.fmu.set_values(self.s, {k: v for k, v in values.items() if k in self.fmu.vars})
 
     def get(self, names: list[str]) -> np.ndarray:
         return np.array(self.s.getReal([self.fmu.vr(n) for n in names]))

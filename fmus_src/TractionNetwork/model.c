@@ -382,7 +382,10 @@ static int solve_network(ModelData *m) {
             double E = REAL_AT(m, OFF_SVOLT[id]);
             u_port[a] = REAL_AT(m, OFF_SU[id]);
             if (!isfinite(u_port[a])) u_port[a] = 0.0;
-            state[a] = INT_AT(m, OFF_SREV[id]) || u_port[a] <= E;
+            /* a busbar at its no-load voltage (to round-off) starts conducting: at that
+             * boundary both states satisfy the conditions, and conducting is the state the
+             * Thevenin equivalent of a train about to draw needs */
+            state[a] = INT_AT(m, OFF_SREV[id]) || u_port[a] <= E * (1.0 + 1e-9);
         }
     }
     /* Current mode: with no reversible substation the line returns current only through
