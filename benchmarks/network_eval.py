@@ -73,22 +73,22 @@ def _default_dir() -> Path:
     return fmu_dir()
 
 
-def line_params(n_trains: int, mode: int) -> dict:
-    p = {"line_length": LINE, "n_tracks": 2, "r_contact": R_C, "r_rail": R_R,
+def line_params(n_trains: int, mode: int, n_tracks: int = 2) -> dict:
+    p = {"line_length": LINE, "n_tracks": n_tracks, "r_contact": R_C, "r_rail": R_R,
          "n_substations": len(SUBSTATIONS), "n_trains": n_trains, "train_mode": mode}
     for k, x in enumerate(SUBSTATIONS, start=1):
         p[f"substation_{k}_position"] = x
         p[f"substation_{k}_voltage"] = E
         p[f"substation_{k}_resistance"] = R_S
     for i in range(1, n_trains + 1):
-        p[f"track_{i}"] = 1 + (i % 2)
+        p[f"track_{i}"] = 1 + (i % n_tracks)
     return p
 
 
-def time_one_evaluation(fmu_dir, mode: int, n: int = 20000) -> tuple[float, float]:
-    """(us per evaluation with new inputs, us of the same calls hitting the cache)."""
+def time_one_evaluation(fmu_dir, mode: int, n_tracks: int, n: int = 20000) -> tuple[float, float]:
+    """(CPU us per evaluation with new inputs, CPU us of the same calls hitting the cache)."""
     nt = 64
-    net = Net(fmu_dir, line_params(nt, mode))
+    net = Net(fmu_dir, line_params(nt, mode, n_tracks))
     load = "i" if mode == 0 else "p"
     names = [f"x_{i}" for i in range(1, nt + 1)] + [f"{load}_{i}" for i in range(1, nt + 1)]
     vr_in, vr_out = net.vrs(names), net.vrs(["u_1"])
@@ -103,17 +103,17 @@ def time_one_evaluation(fmu_dir, mode: int, n: int = 20000) -> tuple[float, floa
     out = (fmi2Real * 1)()
     set_real, get_real = net.dll.fmi2SetReal, net.dll.fmi2GetReal
     c = net.c
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for v in values:
         set_real(c, vr_in, 2 * nt, v)
         get_real(c, vr_out, 1, out)
-    changed = (time.perf_counter() - t0) / n
+    changed = (time.process_time() - t0) / n
     same = values[-1]
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for _ in range(n):
         set_real(c, vr_in, 2 * nt, same)
         get_real(c, vr_out, 1, out)
-    cached = (time.perf_counter() - t0) / n
+    cached = (time.process_time() - t0) / n
     net.close()
     return changed * 1e6, cached * 1e6
 
@@ -197,7 +197,8 @@ def dense_newton(xs_tr, ps, tracks, u_limit=650.0, u_min1=500.0, u_max1=900.0, b
     tr_ports = [(idx["c", int(t), x], idx["r", x]) for x, t in zip(xs_tr.tolist(), tracks)]
     u_tr = np.full(len(ps), E)
     u_sub = np.zeros(len(SUBSTATIONS))
-    for it in range(1, 100):
+    v_prev = None
+    for it in range(1, 200):
         J, s = G.copy(), np.zeros(n)
         for (c, r), u in zip(sub_ports, u_sub):
             if u < E:
@@ -223,9 +224,21 @@ def dense_newton(xs_tr, ps, tracks, u_limit=650.0, u_min1=500.0, u_max1=900.0, b
             s[r] += i - g * u
         v = np.linalg.solve(J, s)
         new_tr = np.array([v[c] - v[r] for c, r in tr_ports])
+        # a step across a kink of a train's law stops just past it (without this, plain
+        # Newton cycles around u_limit and u_max1 in most steps of this day)
+        t_step = 1.0
+        for u0, u1, P in zip(u_tr, new_tr, ps):
+            for kink in (u_min1, u_limit if P >= 0 else u_max1):
+                target = kink * (1 + (1e-9 if u1 > u0 else -1e-9))
+                if (u0 - kink) * (u1 - kink) < 0 and abs(target - u0) < abs(u1 - u0):
+                    t_step = min(t_step, (target - u0) / (u1 - u0))
+        if it > 1 and t_step < 1.0:
+            v = v_prev + t_step * (v - v_prev)
+            new_tr = np.array([v[c] - v[r] for c, r in tr_ports])
+        v_prev = v
         new_sub = np.array([v[c] - v[r] for c, r in sub_ports])
         flips = np.any((u_sub < E) != (new_sub < E))
-        done = not flips and np.max(np.abs(new_tr - u_tr)) < 1e-6
+        done = not flips and t_step == 1.0 and np.max(np.abs(new_tr - u_tr)) < 1e-6
         u_tr, u_sub = new_tr, new_sub
         if done:
             return u_tr, it
@@ -250,12 +263,13 @@ def main() -> None:
     ap.add_argument("--hours-baseline", type=float, default=1.0)
     ap.add_argument("--day-steps", type=int, default=86400)
     args = ap.parse_args()
-    for mode, label in ((0, "current"), (1, "power")):
-        changed, cached = time_one_evaluation(args.fmu_dir, mode)
-        print(f"one evaluation, 20 km, 11 substations, 64 trains, {label} mode: "
+    for n_tracks, mode in ((1, 0), (1, 1), (2, 0), (2, 1)):
+        label = ("current", "power")[mode]
+        changed, cached = time_one_evaluation(args.fmu_dir, mode, n_tracks)
+        print(f"one evaluation, 20 km, {n_tracks} track(s), 11 substations, 64 trains, {label} mode: "
               f"{changed - cached:.2f} us (calls with a solve {changed:.2f} us, the same calls cached {cached:.2f} us)")
     cpu, ok, worst = run_day(args.fmu_dir, args.day_steps)
-    print(f"quasi-static day, power mode, {args.day_steps} steps of 1 s, 30 trains: {cpu:.2f} s CPU, "
+    print(f"quasi-static day, power mode, 2 tracks, {args.day_steps} steps of 1 s, 30 trains: {cpu:.2f} s CPU, "
           f"{ok}/{args.day_steps} steps converged, at most {worst} solves in one evaluation")
     steps = int(args.hours_baseline * 3600)
     cpu_b, ok_b = run_baseline(steps)

@@ -303,7 +303,7 @@ def check_solution(case: dict, out: dict) -> None:
     assert out["converged"]
     if mode == 0:
         assert out["solver_iterations"] <= 2 * len(subs) + 2
-    on = [k for k, s in enumerate(subs) if s["in_service"]]
+    on = [k for k, s in enumerate(subs) if s.get("in_service", True)]
     i_sub = out["i_substation"][on]
     u_sub = out["u_substation"][on]
     scale = 1.0 + float(np.abs(i_sub).sum())
@@ -321,7 +321,7 @@ def check_solution(case: dict, out: dict) -> None:
     for k, i, u in zip(on, i_sub, u_sub):
         s = subs[k]
         conducting_law = (s["voltage"] - u) / s["resistance"]
-        if s["reversible"]:
+        if s.get("reversible", False):
             assert i == pytest.approx(conducting_law, abs=1e-6 * scale)
         elif i == 0.0:
             assert u >= s["voltage"] - 1e-9 * s["voltage"]
@@ -386,3 +386,25 @@ def test_warm_start_gives_the_same_solution_as_a_cold_one(fmu, mode):
             check_solution(case, warm)
     finally:
         net.close()
+
+
+def test_warm_start_from_a_line_held_at_the_clamp(fmu):
+    """Power mode: every train regenerating holds the line at u_max1 with both rectifiers
+    blocked; when they all start motoring the next evaluation starts from that (blocked)
+    state, where the line floats, and must still find the motoring solution a fresh
+    instance finds."""
+    case = two_substation_case(1000.0, -0.5e6)
+    case["trains"].append({"x": 3000.0, "p": -0.3e6})
+    net = Network(fmu, case, "clamped")
+    try:
+        held = net.result()
+        assert all(u >= 900.0 for u in held["u"]) and all(i == 0.0 for i in held["i_substation"])
+        case["trains"] = [{"x": 1000.0, "p": 0.3e6}, {"x": 3000.0, "p": 0.2e6}]
+        net.set_trains(case["trains"])
+        warm = net.result()
+    finally:
+        net.close()
+    cold = run(fmu, case)
+    assert warm["converged"] and cold["converged"]
+    assert warm["u"] == pytest.approx(cold["u"], abs=1e-6)
+    check_solution(case, warm)

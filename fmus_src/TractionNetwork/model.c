@@ -58,7 +58,8 @@
  * converged when no diode or law segment changes and no port voltage moves by more than
  * TN_NEWTON_TOL, a step that would cross a kink of a law stopping just past it. A Jacobian that is not positive definite (near the nose of the P-V
  * curve, where constant power has a negative slope) falls back, for that iteration, to
- * the current-injection step (negative slopes dropped), which is always definite. */
+ * the current-injection step (negative slopes dropped), which is always definite; a warm
+ * start whose blocked diodes leave the line floating restarts from all conducting. */
 #include <string.h>
 
 #include "model.h"
@@ -427,7 +428,7 @@ static int solve_network(ModelData *m) {
                 double P = REAL_AT(m, OFF_P[id - NS]), u0 = u_port[a], s;
                 double i = train_current(m, P, u0, &s, &state[a]);
                 if (s == 0.0) s = TN_FLOOR_SLOPE;
-                if (flat_fallback && s < 0.0) s = 0.0;
+                if (flat_fallback && s < 0.0) s = TN_FLOOR_SLOPE;
                 g = s;
                 i0 = i - s * u0;
             }
@@ -441,11 +442,12 @@ static int solve_network(ModelData *m) {
         v[REF] = 0.0;
         if (!ok) {
             if (power && !flat_fallback) { flat_fallback = 1; continue; }
-            if (!power && !restarted) {
+            if (!restarted) {
                 /* a warm start with every diode blocked has no return path: start again
                  * from all conducting, a start from which the system is regular while a
                  * substation is in service */
                 restarted = 1;
+                flat_fallback = 0;
                 for (int a = 0; a < L.n_items; a++)
                     if (!item_is_train(L.item[a])) state[a] = 1;
                 continue;
