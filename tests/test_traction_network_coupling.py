@@ -45,7 +45,9 @@ def test_braking_alone_on_a_blocked_line_is_held_by_the_chopper(alone):
     # the rectifiers block and nothing else draws: the line can take no current
     assert (d["network.i_min_1"] == 0.0).all()
     assert d["supply.i_line"].min() >= -0.01
-    assert alone["supply.e_regen"].iloc[-1] < 1.0  # J: nothing returned over the run
+    # nothing returned over the run: the hold at i_line_min = 0 relaxes an overshoot of a
+    # sub-step with the line's time constant L1/(R1 + r_th), a few J against the MJ burnt
+    assert alone["supply.e_regen"].iloc[-1] < 1e-5 * alone["supply.e_brake_resistor"].iloc[-1]
     # the DC link rises to the chopper's band and stays there: no oscillation (once in the
     # band it never leaves it, and it moves monotonically but for the braking demand's
     # own changes: fewer than 20 turning points in 34 s of 20 ms samples)
