@@ -5,9 +5,12 @@
  * into nodes (items closer than TN_MERGE share one). Every node has a rail unknown and,
  * per track, a contact-line unknown; at a node with a substation the tracks' contact lines
  * are one unknown, the positive busbar. Between consecutive nodes each conductor is a
- * resistor r * d (r in Ohm/km, d the node spacing). One rail unknown is tied to the
- * reference by a 1 S conductance: the network is floating, the currents injected sum to
- * zero, so this conductance carries no current and only fixes the common potential.
+ * resistor r * d (r in Ohm/km, d the node spacing). Two tracks: one rail unknown is tied
+ * to the reference by a 1 S conductance (the network is floating, the currents injected
+ * sum to zero, so this conductance carries no current and only fixes the common
+ * potential). One track: the rail is the reference and each node has one unknown, the
+ * line voltage over a conductor of r_contact + r_rail (contact_loop_resistance), a
+ * tridiagonal system.
  *
  * Nodal equations (Kirchhoff's current law at every unknown, Ohm's law per branch):
  *   G v = s,  G = sum over branches b of g_b (e_a - e_c)(e_a - e_c)^T,
@@ -27,7 +30,7 @@
  * Diode states, current mode: an active-set iteration. Each pass solves with the current
  * states, then blocks every conducting diode with u_k > E (negative current) and
  * unblocks every blocking diode with u_k < E. It terminates after at most
- * 2 n_substations + 1 solves, from any start (so the warm start from the previous
+ * 2 n_substations + 1 solves, from any regular start (so the warm start from the previous
  * evaluation's busbar voltages is safe), and its result satisfies every condition:
  *  - Let v solve the system with conducting set S and v' the one with the next set S'.
  *    Subtracting the two nodal equations gives G_S' (v' - v) = sum over newly blocked k
