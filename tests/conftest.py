@@ -10,7 +10,8 @@ from orchestrator.fmus import ALL_IDENTIFIERS, fmu_path as _fmu_path
 @pytest.fixture(params=ALL_IDENTIFIERS)
 def model_identifier(request) -> str:
     """Each built-in model identifier in turn (the four contract FMUs of a train, the
-    line-operation Driver and the utility SignalSource)."""
+    line-operation Driver, the utility SignalSource and the supply network
+    TractionNetwork)."""
     return request.param
 
 
