@@ -30,6 +30,11 @@ def two_supplies() -> dict:
             "line": {"type": "constant", "value": 750.0, "unit": "V", "to": ["supply_a.u_line"]},
             "load": {"type": "constant", "value": 10.0, "to": ["supply_a.i_load_1", "supply_a.i_load_2",
                                                                "supply_b.i_load_1", "supply_b.i_load_2"]},
+            # an ideal source behind u_line: no source resistance, no limit on the returned current
+            "ideal_source": {"type": "constant", "value": 0.0, "unit": "Ohm",
+                             "to": ["supply_a.r_source", "supply_b.r_source"]},
+            "no_return_limit": {"type": "constant", "value": -1e5, "unit": "A",
+                                "to": ["supply_a.i_line_min", "supply_b.i_line_min"]},
         },
         "algorithm": {"step_s": 0.001},
         "recording": {"interval_s": 0.001},  # every step: the charge balance integrates over the 1 ms rows
