@@ -326,6 +326,9 @@ target_include_directories(traction_kernel PRIVATE "${KERNEL_SRC}")
 target_include_directories(traction_kernel SYSTEM PRIVATE "${FMI_HEADERS_DIR}")
 target_compile_options(traction_kernel PRIVATE ${FMU_WARNINGS} -ffp-contract=off)
 target_link_libraries(traction_kernel PRIVATE m)
+if(NOT WIN32)
+  target_link_libraries(traction_kernel PRIVATE Threads::Threads)  # the worker threads of a Jacobi step
+endif()
 set_target_properties(traction_kernel PROPERTIES PREFIX "" C_VISIBILITY_PRESET default
                       LIBRARY_OUTPUT_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/lib/kernel")
 install(TARGETS traction_kernel LIBRARY DESTINATION "${KERNEL_INSTALL_DIR}" RUNTIME DESTINATION "${KERNEL_INSTALL_DIR}")

@@ -16,6 +16,7 @@ from pathlib import Path
 from .adapters import FmuFactory, InstanceFactory
 from .errors import ScenarioError
 from .master import Master
+from .native.threads import check_threads
 from .preflight import check_in_fmus
 from .report import read_manifest, write_run_report
 from .results import Result, build_dataframe, run_summary, write_results
@@ -151,7 +152,8 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
         step_s: float | None = None, stop_time_s: float | None = None,
         plots: bool = True, progress: bool = False, timing: bool = False,
         fmu_logging: bool = False, engine: str = "native", snapshot_at_s: float | None = None,
-        snapshot_file: str | Path | None = None, from_snapshot: str | Path | None = None) -> Result:
+        snapshot_file: str | Path | None = None, from_snapshot: str | Path | None = None,
+        threads: int | None = None) -> Result:
     """Run a scenario (a built-in name such as ``"paper1"``, a path, or a dict).
 
     Everything is checked first: a bad scenario (also one whose settings or signal
@@ -167,15 +169,19 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
     ``engine``: ``"native"`` (the compiled stepping kernel; a system it cannot step,
     such as one with a Model Exchange component, runs on Python) or ``"python"``
     (the reference loop); both give the same results bit for bit.
+    ``threads``: the native engine's threads per Jacobi macro step (None: the
+    machine's cores, fewer for a small system; ValueError outside 1 ..
+    ``orchestrator.native.MAX_THREADS``); the results are the same for any count.
     ``snapshot_at_s`` and ``snapshot_file``: save the whole system at that time
     (:mod:`orchestrator.snapshot`); ``from_snapshot``: continue from a snapshot file,
     a fork when the scenario changes signals, tunable parameters or the stop time.
     """
+    check_threads(threads)
     system = prepare(scenario, overrides, algorithm, step_s, stop_time_s)
     try:  # an unpacked .ssp is needed until run.json has hashed its FMUs
         restore = _snapshot_restore(system, snapshot_at_s, snapshot_file, from_snapshot)
         return _run_system(system, None if out_dir is None else Path(out_dir), plots, progress, timing, fmu_logging,
-                           engine, snapshot_at_s, snapshot_file, restore)
+                           engine, snapshot_at_s, snapshot_file, restore, threads)
     finally:
         release(system.scenario)
 
@@ -196,7 +202,7 @@ def _snapshot_restore(system: System, snapshot_at_s: float | None, snapshot_file
 
 def _run_system(system: System, out_dir: Path | None, plots: bool, progress: bool, timing: bool,
                 fmu_logging: bool, engine: str, snapshot_at_s: float | None, snapshot_file: str | Path | None,
-                restore: tuple | None) -> Result:
+                restore: tuple | None, threads: int | None = None) -> Result:
     scenario = system.scenario
     # the check and the run share one factory: each FMU is unpacked once
     factory = FmuFactory(fmu_logging, scenario.start_time_s)
@@ -206,7 +212,7 @@ def _run_system(system: System, out_dir: Path | None, plots: bool, progress: boo
             check_out_dir(out_dir, scenario.path)
         data = Master(system, logging_on=fmu_logging, factory=factory).run(
             progress=progress, timing=timing, engine=engine, snapshot_at_s=snapshot_at_s,
-            snapshot_file=snapshot_file, restore=restore)
+            snapshot_file=snapshot_file, restore=restore, threads=threads)
     finally:
         factory.close()
     df = build_dataframe(data)

@@ -2,7 +2,7 @@
 
     python -m orchestrator run SCENARIO [--out DIR] [--set comp.param=value ...]
                                         [--algorithm jacobi|gauss-seidel] [--step S]
-                                        [--engine native|python]
+                                        [--engine native|python] [--threads N]
                                         [--snapshot-at T --snapshot FILE] [--from SNAPSHOT]
     python -m orchestrator validate SCENARIO
     python -m orchestrator list [SCENARIO_OR_FMU] [--json] [--brief]
@@ -30,6 +30,7 @@ import sys
 from pathlib import Path
 
 from . import fmus
+from .native.threads import MAX_THREADS, MIN_COMPONENTS_PER_THREAD, check_threads
 
 EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -74,6 +75,14 @@ def _default_out_dir(scenario: str) -> Path:
     return Path("results") / Path(scenario).stem
 
 
+def _thread_count(text: str) -> int:
+    """--threads N: a whole number the kernel can step with (argparse's error else)."""
+    try:
+        return check_threads(int(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a whole number from 1 to {MAX_THREADS}, not {text!r}") from None
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from .api import run
     from .interruption import SIGNAL_EXIT_BASE, stop_on_signals
@@ -82,7 +91,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     with stop_on_signals():  # Ctrl-C / SIGTERM end the run; what it recorded is written
         result = run(args.scenario, out_dir=out, overrides=args.set, algorithm=args.algorithm, step_s=args.step,
                      stop_time_s=args.stop, plots=not args.no_plots, progress=not args.quiet, engine=args.engine,
-                     snapshot_at_s=args.snapshot_at, snapshot_file=args.snapshot, from_snapshot=getattr(args, "from"))
+                     threads=args.threads, snapshot_at_s=args.snapshot_at, snapshot_file=args.snapshot, from_snapshot=getattr(args, "from"))
     s = result.summary
     if not args.quiet:
         keys = ["distance_m", "top_speed_m_s", "time_to_standstill_s", "energy_from_line_J",
@@ -184,6 +193,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--engine", choices=["native", "python"], default="native",
                    help="stepping engine: the compiled kernel (default) or the reference Python loop; "
                         "same results bit for bit")
+    r.add_argument("--threads", type=_thread_count, metavar="N",
+                   help=f"threads of the native engine per Jacobi macro step, 1 to {MAX_THREADS} (default: the "
+                        f"machine's cores, but one per {MIN_COMPONENTS_PER_THREAD} components at most; Gauss-Seidel "
+                        "steps on one); same results bit for bit for any N")
     r.add_argument("--snapshot-at", type=float, metavar="T",
                    help="save the whole system at time T [s] (with --snapshot FILE) and go on")
     r.add_argument("--snapshot", metavar="FILE", help="the snapshot file --snapshot-at writes")

@@ -82,6 +82,7 @@ class LoopRecord:
     run that got to the end), and a timed native run's breakdown."""
 
     engine: str | None = None
+    threads: int = 1
     wall_s: float | None = None
     cpu_s: float | None = None
     breakdown_s: dict[str, float] | None = None
@@ -260,7 +261,7 @@ class Master:
 
     def run(self, progress: bool = False, timing: bool = False, engine: str | Engine = "native",
             snapshot_at_s: float | None = None, snapshot_file: str | Path | None = None,
-            restore: tuple[Snapshot, list] | None = None) -> RunData:
+            restore: tuple[Snapshot, list] | None = None, threads: int | None = None) -> RunData:
         """Initialize and step to the stop time. A SimulationError (a failed FMI call,
         a NaN, an FMU that cannot be loaded) does not raise: the returned RunData is
         then marked incomplete and holds what was recorded until then.
@@ -269,6 +270,9 @@ class Master:
         one with a Model Exchange component, or a coupling it does not do, such as an
         iterative method, input extrapolation or step control, runs on Python, with
         one log line), ``"python"`` (the reference loop), or an engine function.
+        ``threads``: how many threads the native engine steps each Jacobi macro step
+        with (None: the machine's cores, fewer for a small system;
+        :mod:`orchestrator.native.threads`); the results are the same for any count.
 
         ``snapshot_at_s`` with ``snapshot_file``: save the whole system there at that
         time (:mod:`orchestrator.snapshot`) and go on. ``restore``: a snapshot and
@@ -276,6 +280,7 @@ class Master:
         :func:`~orchestrator.snapshot.check_snapshot_fits`): continue from there."""
         if not callable(engine) and engine not in ENGINE_NAMES:
             raise ValueError(f"engine must be 'native' or 'python' (or an engine function), not {engine!r}")
+        native.check_threads(threads)
         wall0 = time.perf_counter()
         coupling = self.coupling()
         k_snapshot = self.snapshot_rules(coupling, snapshot_at_s, restore)
@@ -290,7 +295,8 @@ class Master:
                 restore_snapshot(*restore, stepping, self.instances, self.slopes)
             else:
                 stepping.record(self.sc.start_time_s)
-            step_engine, loop.engine = self._choose_engine(stepping, engine, timing, coupling)
+            step_engine, loop.engine = self._choose_engine(stepping, engine, timing, coupling, threads)
+            loop.threads = getattr(step_engine, "n_threads", 1)
             self._step(stepping, step_engine, coupling, progress, k_snapshot, snapshot_file, loop, fmu_time)
         except SimulationError as e:
             stop = stop_by_error(e)
@@ -348,11 +354,12 @@ class Master:
 
     # -- engine choice -------------------------------------------------------------------
     def _choose_engine(self, stepping: Stepping, engine: str | Engine, timing: bool,
-                       coupling: Coupling) -> tuple[Engine, str]:
+                       coupling: Coupling, threads: int | None = None) -> tuple[Engine, str]:
         """The engine function for this run and its name (once per run). The kernel
-        steps plain fixed-step Jacobi and Gauss-Seidel; the iterative methods (their
-        own engine, over saved FMU states), input extrapolation and step control (which
-        steps the plan itself) run on Python."""
+        steps plain fixed-step Jacobi and Gauss-Seidel (Jacobi on ``threads``
+        threads); the iterative methods (their own engine, over saved FMU states),
+        input extrapolation and step control (which steps the plan itself) run on
+        Python."""
         python_engine = coupling.iteration or python_steps
         python_only = STEP_CONTROL_REASON if coupling.controller is not None else native.coupling_reason(stepping)
         if callable(engine):
@@ -364,7 +371,8 @@ class Master:
         if engine == "native":
             reason = python_only or native.unsupported_reason(stepping)
             if reason is None:
-                return native.NativeEngine(stepping, timing), "native"
+                n_threads = native.thread_count(threads, len(stepping.plan), stepping.gauss_seidel)
+                return native.NativeEngine(stepping, timing, n_threads), "native"
             log.info("native engine not used: %s; stepping with the Python engine", reason)
         return python_engine, "python"
 
@@ -381,9 +389,11 @@ class Master:
             else:
                 self._step_fixed(stepping, engine, progress, k_snapshot, snapshot_file)
         finally:
-            if fmu_time is not None and isinstance(engine, native.NativeEngine):
-                fmu_time[0] = engine.fmu_step_time_s
-                loop.breakdown_s = engine.timing_breakdown_s()
+            if isinstance(engine, native.NativeEngine):
+                engine.close()
+                if fmu_time is not None:
+                    fmu_time[0] = engine.fmu_step_time_s
+                    loop.breakdown_s = engine.timing_breakdown_s()
         loop.wall_s, loop.cpu_s = time.perf_counter() - loop_wall0, time.process_time() - loop_cpu0
 
     def _step_fixed(self, stepping: Stepping, engine: Engine, progress: bool, k_snapshot: int | None,

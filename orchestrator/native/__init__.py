@@ -10,6 +10,8 @@ ctypes) runs it, in three modules by job:
   library, loaded once with its layout checked;
 * :mod:`.plan`: what the kernel can step (:func:`coupling_reason`,
   :func:`unsupported_reason`) and the kernel's plan of a Stepping, built once;
+* :mod:`.threads`: how many threads step a Jacobi macro step and which components
+  each steps;
 * :mod:`.engine`: :class:`NativeEngine`, which runs chunks of base steps in the kernel
   and turns its failures into the Python engine's errors.
 
@@ -19,9 +21,11 @@ bit for bit (tests/orchestrator/test_engines.py).
 """
 from __future__ import annotations
 
-from .binding import ABI_VERSION, LIBRARY_NAME, MAX_WARNINGS, library_path, load_library
+from .binding import ABI_VERSION, LIBRARY_NAME, MAX_THREADS, MAX_WARNINGS, library_path, load_library
 from .engine import NativeEngine
 from .plan import KERNEL_METHODS, NativePlan, coupling_reason, unsupported_reason
+from .threads import MIN_COMPONENTS_PER_THREAD, check_threads, default_threads, thread_count
 
-__all__ = ["ABI_VERSION", "KERNEL_METHODS", "LIBRARY_NAME", "MAX_WARNINGS", "NativeEngine", "NativePlan",
-           "coupling_reason", "library_path", "load_library", "unsupported_reason"]
+__all__ = ["ABI_VERSION", "KERNEL_METHODS", "LIBRARY_NAME", "MAX_THREADS", "MAX_WARNINGS", "MIN_COMPONENTS_PER_THREAD", "NativeEngine",
+           "NativePlan", "check_threads", "coupling_reason", "default_threads", "library_path", "load_library",
+           "thread_count", "unsupported_reason"]

@@ -15,7 +15,7 @@ import numpy as np
 LIBRARY_NAME = "traction_kernel"
 _EXTENSIONS = (".so", ".dylib", ".dll")
 #: KERNEL_ABI_VERSION of kernel.c: the struct layout below.
-ABI_VERSION = 2
+ABI_VERSION = 3
 
 #: the value kinds, in the order of the kernel's per-kind arrays
 KINDS = ("real", "integer", "boolean")
@@ -72,10 +72,14 @@ class KernelPlan(Structure):
         ("n_record", c_int64 * _N_KINDS), ("record_slots", POINTER(c_int64) * _N_KINDS), ("record", c_void_p * _N_KINDS),
         ("n_record_readers", c_int32), ("record_readers", POINTER(c_int32)),
         ("timing", c_int32),
+        ("n_threads", c_int32), ("group_first", POINTER(c_int32)), ("scratch_size", c_int64),
+        ("workers", c_void_p),
     ]
 
 
 MAX_WARNINGS = 16
+#: KERNEL_MAX_THREADS: the most threads a plan is stepped by
+MAX_THREADS = 64
 
 
 class KernelWarning(Structure):
@@ -145,6 +149,10 @@ def load_library() -> ctypes.CDLL:
                               f"kernel, {ctypes.sizeof(mirror)} in its binding: rebuild the package")
         lib.kernel_run.restype = c_int32
         lib.kernel_run.argtypes = [POINTER(KernelPlan), POINTER(KernelState), c_int64]
+        lib.kernel_threads_start.restype = c_int32
+        lib.kernel_threads_start.argtypes = [POINTER(KernelPlan)]
+        lib.kernel_threads_stop.restype = None
+        lib.kernel_threads_stop.argtypes = [POINTER(KernelPlan)]
         lib.kernel_empty_interval_s.restype = c_double
         lib.kernel_empty_interval_s.argtypes = [c_int32]
         _LIBRARY = lib

@@ -30,10 +30,12 @@ class NativeEngine:
     ``engine(stepping, k_begin, k_end)`` runs those base steps in C.
 
     ``timing``: the kernel times doStep and the FMUs' set/get calls
-    (:meth:`timing_breakdown_s`)."""
+    (:meth:`timing_breakdown_s`). ``threads``: how many threads step each Jacobi
+    macro step (:mod:`.threads`); their workers run until :meth:`close`."""
 
-    def __init__(self, stepping, timing: bool = False):
-        self.native_plan = NativePlan(stepping, timing)
+    def __init__(self, stepping, timing: bool = False, threads: int = 1):
+        self.native_plan = NativePlan(stepping, timing, threads)
+        self.native_plan.start_threads()
         self.stepping = stepping
         self.calls: list[FmiCalls] = [entry.calls for entry in stepping.plan]
         self.names = [entry.name for entry in stepping.plan]
@@ -42,6 +44,15 @@ class NativeEngine:
         self.state = KernelState()
         # what the clock reads for an empty interval, subtracted per timed call
         self._empty_interval_s = load_library().kernel_empty_interval_s(1000) if timing else 0.0
+
+    @property
+    def n_threads(self) -> int:
+        """The threads that step each macro step."""
+        return self.native_plan.n_threads
+
+    def close(self) -> None:
+        """Stops the worker threads (the engine steps no more after this)."""
+        self.native_plan.stop_threads()
 
     # -- timing -----------------------------------------------------------------------
     @property

@@ -7,8 +7,12 @@
  *   multi-rate component, (n_steps - k)*h;
  *   tables: bisect_right, then vs[i-1] + (vs[i]-vs[i-1])*(x-x0)/(x1-x0).
  */
+#include <errno.h>
 #include <math.h>
+#include <pthread.h>
 #include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
 #include <time.h>
 
 #include "fmi2FunctionTypes.h"
@@ -16,7 +20,7 @@
 
 #include "kernel.h"
 
-#define KERNEL_ABI_VERSION 2
+#define KERNEL_ABI_VERSION 3
 
 int32_t kernel_abi_version(void) { return KERNEL_ABI_VERSION; }
 
@@ -34,27 +38,62 @@ int64_t kernel_struct_size(int32_t which)
 
 /* ---- outcome of one call ------------------------------------------------------- */
 
+/* Warning statuses noted in one phase of a step, in stepping order. */
+typedef struct {
+    int32_t n;
+    int64_t dropped;
+    KernelWarning warnings[KERNEL_MAX_WARNINGS];
+} WarningList;
+
+/* The phases of a macro step whose calls a thread makes for its group; the
+ * recorded extras (read by the first thread alone) count as the last. */
+enum { PHASE_ADVANCE = 0, PHASE_OUTPUTS = 1, PHASE_EXTRAS = 2, PHASES = 3 };
+
+/* What one thread needs of its own: scratch for gathered inputs, the Warning
+ * statuses of the step so far per phase, and its first failure. Each thread writes
+ * only its own, so a step's outcome is merged in stepping order afterwards. */
+typedef struct {
+    double *scratch_real;
+    int32_t *scratch_int;
+    bool *scratch_bool;
+    int32_t phase;
+    WarningList noted[PHASES];
+    int32_t failure;   /* KERNEL_OK, or the first failure of its calls this step */
+    int32_t component, call, status;
+    double time;
+} Worker;
+
+static void note_failure(Worker *w, int32_t failure, int32_t component, int32_t call, int32_t status, double t)
+{
+    w->failure = failure;
+    w->component = component;
+    w->call = call;
+    w->status = status;
+    w->time = t;
+}
+
+static void note_warning(WarningList *list, int32_t component, int32_t call, double t)
+{
+    if (list->n < KERNEL_MAX_WARNINGS) {
+        KernelWarning *warning = &list->warnings[list->n++];
+        warning->component = component;
+        warning->call = call;
+        warning->time = t;
+    } else {
+        list->dropped++;
+    }
+}
+
 /* Status 0 goes on; Warning (1) is noted for Python to log and goes on; anything
- * else stops the chunk. Returns nonzero when the chunk must stop. */
-static int failed(KernelState *state, int32_t component, int32_t call, int32_t status, double t)
+ * else stops the thread's calls for this step. Returns nonzero when they must stop. */
+static int failed(Worker *w, int32_t component, int32_t call, int32_t status, double t)
 {
     if (status == 0) return 0;
     if (status == 1) {
-        if (state->n_warnings < KERNEL_MAX_WARNINGS) {
-            KernelWarning *w = &state->warnings[state->n_warnings++];
-            w->component = component;
-            w->call = call;
-            w->time = t;
-        } else {
-            state->warnings_dropped++;
-        }
+        note_warning(&w->noted[w->phase], component, call, t);
         return 0;
     }
-    state->failure = KERNEL_FMI_STATUS;
-    state->component = component;
-    state->call = call;
-    state->status = status;
-    state->time = t;
+    note_failure(w, KERNEL_FMI_STATUS, component, call, status, t);
     return 1;
 }
 
@@ -102,7 +141,7 @@ static void add_exchange_time(const KernelPlan *plan, int32_t index, double star
 
 /* Gathers the component's inputs from the exchange buffers and sets them, one call
  * per kind (Real, Integer, Boolean), as the adapters' make_set_inputs (orchestrator/adapters). */
-static int set_inputs(const KernelPlan *plan, KernelState *state, int32_t index, double t)
+static int set_inputs(const KernelPlan *plan, Worker *w, int32_t index, double t)
 {
     const KernelComponent *c = &plan->components[index];
     const KernelBlock *b;
@@ -112,43 +151,43 @@ static int set_inputs(const KernelPlan *plan, KernelState *state, int32_t index,
 
     b = &c->inputs[KERNEL_REAL];
     if (b->n) {
-        for (i = 0; i < b->n; i++) plan->scratch_real[i] = plan->real[b->src[i]];
+        for (i = 0; i < b->n; i++) w->scratch_real[i] = plan->real[b->src[i]];
         if (plan->timing) started = now_s();
         status = c->fmi_version == 3
-            ? ((fmi3SetFloat64TYPE *)c->set[KERNEL_REAL])(c->instance, b->vr, (size_t)b->n, plan->scratch_real, (size_t)b->n)
-            : ((fmi2SetRealTYPE *)c->set[KERNEL_REAL])(c->instance, b->vr, (size_t)b->n, plan->scratch_real);
+            ? ((fmi3SetFloat64TYPE *)c->set[KERNEL_REAL])(c->instance, b->vr, (size_t)b->n, w->scratch_real, (size_t)b->n)
+            : ((fmi2SetRealTYPE *)c->set[KERNEL_REAL])(c->instance, b->vr, (size_t)b->n, w->scratch_real);
         if (plan->timing) add_exchange_time(plan, index, started);
-        if (failed(state, index, KERNEL_CALL_SET, status, t)) return 1;
+        if (failed(w, index, KERNEL_CALL_SET, status, t)) return 1;
     }
     b = &c->inputs[KERNEL_INTEGER];
     if (b->n) {
-        for (i = 0; i < b->n; i++) plan->scratch_int[i] = plan->integer[b->src[i]];
+        for (i = 0; i < b->n; i++) w->scratch_int[i] = plan->integer[b->src[i]];
         if (plan->timing) started = now_s();
         status = c->fmi_version == 3
-            ? ((fmi3SetInt32TYPE *)c->set[KERNEL_INTEGER])(c->instance, b->vr, (size_t)b->n, plan->scratch_int, (size_t)b->n)
-            : ((fmi2SetIntegerTYPE *)c->set[KERNEL_INTEGER])(c->instance, b->vr, (size_t)b->n, plan->scratch_int);
+            ? ((fmi3SetInt32TYPE *)c->set[KERNEL_INTEGER])(c->instance, b->vr, (size_t)b->n, w->scratch_int, (size_t)b->n)
+            : ((fmi2SetIntegerTYPE *)c->set[KERNEL_INTEGER])(c->instance, b->vr, (size_t)b->n, w->scratch_int);
         if (plan->timing) add_exchange_time(plan, index, started);
-        if (failed(state, index, KERNEL_CALL_SET, status, t)) return 1;
+        if (failed(w, index, KERNEL_CALL_SET, status, t)) return 1;
     }
     b = &c->inputs[KERNEL_BOOLEAN];
     if (b->n) {
         if (plan->timing) started = now_s();
         if (c->fmi_version == 3) {  /* fmi3Boolean is a C bool */
-            for (i = 0; i < b->n; i++) plan->scratch_bool[i] = plan->boolean[b->src[i]] != 0;
-            status = ((fmi3SetBooleanTYPE *)c->set[KERNEL_BOOLEAN])(c->instance, b->vr, (size_t)b->n, plan->scratch_bool, (size_t)b->n);
+            for (i = 0; i < b->n; i++) w->scratch_bool[i] = plan->boolean[b->src[i]] != 0;
+            status = ((fmi3SetBooleanTYPE *)c->set[KERNEL_BOOLEAN])(c->instance, b->vr, (size_t)b->n, w->scratch_bool, (size_t)b->n);
         } else {                    /* fmi2Boolean is an int */
-            for (i = 0; i < b->n; i++) plan->scratch_int[i] = plan->boolean[b->src[i]];
-            status = ((fmi2SetBooleanTYPE *)c->set[KERNEL_BOOLEAN])(c->instance, b->vr, (size_t)b->n, plan->scratch_int);
+            for (i = 0; i < b->n; i++) w->scratch_int[i] = plan->boolean[b->src[i]];
+            status = ((fmi2SetBooleanTYPE *)c->set[KERNEL_BOOLEAN])(c->instance, b->vr, (size_t)b->n, w->scratch_int);
         }
         if (plan->timing) add_exchange_time(plan, index, started);
-        if (failed(state, index, KERNEL_CALL_SET, status, t)) return 1;
+        if (failed(w, index, KERNEL_CALL_SET, status, t)) return 1;
     }
     return 0;
 }
 
 /* Reads one set of blocks (the outputs, or the recorded extras) straight into their
  * contiguous slots of the exchange buffers. */
-static int get_blocks(const KernelPlan *plan, KernelState *state, int32_t index,
+static int get_blocks(const KernelPlan *plan, Worker *w, int32_t index,
                       const KernelBlock blocks[KERNEL_KINDS], double t)
 {
     const KernelComponent *c = &plan->components[index];
@@ -164,7 +203,7 @@ static int get_blocks(const KernelPlan *plan, KernelState *state, int32_t index,
             ? ((fmi3GetFloat64TYPE *)c->get[KERNEL_REAL])(c->instance, b->vr, (size_t)b->n, plan->real + b->first, (size_t)b->n)
             : ((fmi2GetRealTYPE *)c->get[KERNEL_REAL])(c->instance, b->vr, (size_t)b->n, plan->real + b->first);
         if (plan->timing) add_exchange_time(plan, index, started);
-        if (failed(state, index, KERNEL_CALL_GET, status, t)) return 1;
+        if (failed(w, index, KERNEL_CALL_GET, status, t)) return 1;
     }
     b = &blocks[KERNEL_INTEGER];
     if (b->n) {
@@ -173,19 +212,19 @@ static int get_blocks(const KernelPlan *plan, KernelState *state, int32_t index,
             ? ((fmi3GetInt32TYPE *)c->get[KERNEL_INTEGER])(c->instance, b->vr, (size_t)b->n, plan->integer + b->first, (size_t)b->n)
             : ((fmi2GetIntegerTYPE *)c->get[KERNEL_INTEGER])(c->instance, b->vr, (size_t)b->n, plan->integer + b->first);
         if (plan->timing) add_exchange_time(plan, index, started);
-        if (failed(state, index, KERNEL_CALL_GET, status, t)) return 1;
+        if (failed(w, index, KERNEL_CALL_GET, status, t)) return 1;
     }
     b = &blocks[KERNEL_BOOLEAN];
     if (b->n) {
         if (plan->timing) started = now_s();
         if (c->fmi_version == 3) {
-            status = ((fmi3GetBooleanTYPE *)c->get[KERNEL_BOOLEAN])(c->instance, b->vr, (size_t)b->n, plan->scratch_bool, (size_t)b->n);
-            for (i = 0; i < b->n; i++) plan->boolean[b->first + i] = plan->scratch_bool[i] ? 1 : 0;
+            status = ((fmi3GetBooleanTYPE *)c->get[KERNEL_BOOLEAN])(c->instance, b->vr, (size_t)b->n, w->scratch_bool, (size_t)b->n);
+            for (i = 0; i < b->n; i++) plan->boolean[b->first + i] = w->scratch_bool[i] ? 1 : 0;
         } else {
             status = ((fmi2GetBooleanTYPE *)c->get[KERNEL_BOOLEAN])(c->instance, b->vr, (size_t)b->n, plan->boolean + b->first);
         }
         if (plan->timing) add_exchange_time(plan, index, started);
-        if (failed(state, index, KERNEL_CALL_GET, status, t)) return 1;
+        if (failed(w, index, KERNEL_CALL_GET, status, t)) return 1;
     }
     return 0;
 }
@@ -193,13 +232,13 @@ static int get_blocks(const KernelPlan *plan, KernelState *state, int32_t index,
 /* ---- advance one component ------------------------------------------------------ */
 
 /* Sets the inputs at t and steps over `step` (the adapters' set_inputs, then do_step). */
-static int advance(const KernelPlan *plan, KernelState *state, int32_t index, double t, double step)
+static int advance(const KernelPlan *plan, Worker *w, int32_t index, double t, double step)
 {
     KernelComponent *c = &plan->components[index];
     int32_t status;
     double started = 0.0;
 
-    if (set_inputs(plan, state, index, t)) return 1;
+    if (set_inputs(plan, w, index, t)) return 1;
     if (plan->timing) started = now_s();
     if (c->fmi_version == 3) {
         fmi3Boolean event_needed = false, terminate = false, early_return = false;
@@ -210,13 +249,9 @@ static int advance(const KernelPlan *plan, KernelState *state, int32_t index, do
             c->do_step_time_s += now_s() - started;
             c->do_steps_timed++;
         }
-        if (failed(state, index, KERNEL_CALL_DO_STEP, status, t)) return 1;
+        if (failed(w, index, KERNEL_CALL_DO_STEP, status, t)) return 1;
         if (terminate) {
-            state->failure = KERNEL_TERMINATE;
-            state->component = index;
-            state->call = KERNEL_CALL_DO_STEP;
-            state->status = status;
-            state->time = t;
+            note_failure(w, KERNEL_TERMINATE, index, KERNEL_CALL_DO_STEP, status, t);
             return 1;
         }
         return 0;
@@ -226,7 +261,7 @@ static int advance(const KernelPlan *plan, KernelState *state, int32_t index, do
         c->do_step_time_s += now_s() - started;
         c->do_steps_timed++;
     }
-    return failed(state, index, KERNEL_CALL_DO_STEP, status, t);
+    return failed(w, index, KERNEL_CALL_DO_STEP, status, t);
 }
 
 /* ---- signal sources ------------------------------------------------------------- */
@@ -296,12 +331,12 @@ static int any_not_finite(const double *values, int64_t n)
 
 /* The recorded extras (recorded variables nothing reads every step), read from their
  * components on a recorded step (Stepping.read_extras). */
-static int read_extras(const KernelPlan *plan, KernelState *state, double t)
+static int read_extras(const KernelPlan *plan, Worker *w, double t)
 {
     int32_t i;
     for (i = 0; i < plan->n_record_readers; i++) {
         int32_t index = plan->record_readers[i];
-        if (get_blocks(plan, state, index, plan->components[index].extras, t)) return 1;
+        if (get_blocks(plan, w, index, plan->components[index].extras, t)) return 1;
     }
     return 0;
 }
@@ -337,12 +372,306 @@ static double step_of(const KernelPlan *plan, int64_t k, int64_t m)
     return (double)(k + m <= plan->n_steps ? m : plan->n_steps - k) * plan->h;
 }
 
+/* ---- threads ------------------------------------------------------------------------ */
+
+/* A reusable barrier for the threads of a plan: spins a while (a macro step of a
+ * hundred small FMUs takes tens of microseconds, a sleep and wake-up about as much),
+ * then sleeps on a condition variable, so that a thread waiting on a busy machine
+ * gives its core away. The generation tells one passage from the next. */
+typedef struct {
+    pthread_mutex_t lock;
+    pthread_cond_t wake;
+    int32_t n;
+    int32_t arrived;
+    uint32_t generation;
+} Barrier;
+
+#define BARRIER_SPINS 20000
+
+static void cpu_relax(void)
+{
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+}
+
+static void barrier_wait(Barrier *b)
+{
+    uint32_t generation = __atomic_load_n(&b->generation, __ATOMIC_ACQUIRE);
+    int i;
+    if (__atomic_add_fetch(&b->arrived, 1, __ATOMIC_ACQ_REL) == __atomic_load_n(&b->n, __ATOMIC_ACQUIRE)) {
+        __atomic_store_n(&b->arrived, 0, __ATOMIC_RELAXED);
+        pthread_mutex_lock(&b->lock);
+        __atomic_store_n(&b->generation, generation + 1, __ATOMIC_RELEASE);
+        pthread_cond_broadcast(&b->wake);
+        pthread_mutex_unlock(&b->lock);
+        return;
+    }
+    for (i = 0; i < BARRIER_SPINS; i++) {
+        if (__atomic_load_n(&b->generation, __ATOMIC_ACQUIRE) != generation) return;
+        cpu_relax();
+    }
+    pthread_mutex_lock(&b->lock);
+    while (__atomic_load_n(&b->generation, __ATOMIC_ACQUIRE) == generation) pthread_cond_wait(&b->wake, &b->lock);
+    pthread_mutex_unlock(&b->lock);
+}
+
+typedef struct Pool Pool;
+
+typedef struct {
+    Pool *pool;
+    int32_t group;
+} WorkerStart;
+
+/* The worker threads of a plan and the step they make next (written by the first
+ * thread before the barrier that lets them go). */
+struct Pool {
+    KernelPlan *plan;
+    int32_t n;               /* threads, the caller's included */
+    int32_t started;         /* worker threads running */
+    pthread_t *threads;      /* [n]; [0] unused: the caller's */
+    WorkerStart *starts;
+    Worker *workers;         /* [n] */
+    void *scratch;           /* the workers' scratch arrays, one allocation */
+    Barrier barrier;
+    int64_t k;
+    double t, t_next;
+    int32_t quit;
+};
+
+/* ---- one macro step ------------------------------------------------------------------ */
+
+static void begin_step(Worker *w)
+{
+    int p;
+    for (p = 0; p < PHASES; p++) {
+        w->noted[p].n = 0;
+        w->noted[p].dropped = 0;
+    }
+    w->failure = KERNEL_OK;
+}
+
+/* Sets the inputs of the group's due components and steps them (Jacobi: all from
+ * the same exchanged values); stops at the group's first failure. */
+static void advance_group(const KernelPlan *plan, Worker *w, int32_t group, int64_t k, double t)
+{
+    int32_t i;
+    w->phase = PHASE_ADVANCE;
+    for (i = plan->group_first[group]; i < plan->group_first[group + 1]; i++) {
+        int64_t m = plan->components[i].step_multiple;
+        if (k % m) continue;
+        if (advance(plan, w, i, t, step_of(plan, k, m))) return;
+    }
+}
+
+/* Reads the outputs of the group's stepped components into their slots. */
+static void publish_group(const KernelPlan *plan, Worker *w, int32_t group, int64_t k, double t_next)
+{
+    int32_t i;
+    w->phase = PHASE_OUTPUTS;
+    for (i = plan->group_first[group]; i < plan->group_first[group + 1]; i++) {
+        if (k % plan->components[i].step_multiple) continue;
+        if (get_blocks(plan, w, i, plan->components[i].outputs, t_next)) return;
+    }
+}
+
+static int any_failed(const Worker *workers, int32_t n)
+{
+    int32_t g;
+    for (g = 0; g < n; g++)
+        if (workers[g].failure != KERNEL_OK) return 1;
+    return 0;
+}
+
+/* Appends one list of Warning statuses to the state's, as one thread noting them in
+ * that order would (the first KERNEL_MAX_WARNINGS kept, the rest counted). */
+static void merge_warnings(KernelState *state, const WarningList *list)
+{
+    int32_t i;
+    for (i = 0; i < list->n; i++) {
+        if (state->n_warnings < KERNEL_MAX_WARNINGS) state->warnings[state->n_warnings++] = list->warnings[i];
+        else state->warnings_dropped++;
+    }
+    state->warnings_dropped += list->dropped;
+}
+
+/* Merges the threads' outcome of phases `from` .. `to` into the state in stepping
+ * order (the groups are contiguous runs of it, in thread order): what one thread
+ * would have noted, up to and including the first failure, which it reports; what
+ * threads after the failing one did in that phase is dropped, since one thread would
+ * not have got there. */
+static int32_t merge_step(KernelState *state, const Worker *workers, int32_t n, int from, int to)
+{
+    int p;
+    int32_t g;
+    for (p = from; p <= to; p++) {
+        for (g = 0; g < n; g++) {
+            const Worker *w = &workers[g];
+            merge_warnings(state, &w->noted[p]);
+            if (w->failure != KERNEL_OK && w->phase == p) {
+                state->failure = w->failure;
+                state->component = w->component;
+                state->call = w->call;
+                state->status = w->status;
+                state->time = w->time;
+                return w->failure;
+            }
+        }
+    }
+    return KERNEL_OK;
+}
+
+/* The components' calls of macro step k: Gauss-Seidel on the caller's thread (each
+ * component sees the outputs just produced by those before it), Jacobi by the groups,
+ * on the pool's threads when it runs. */
+static int32_t step_components(KernelPlan *plan, KernelState *state, Worker *w0, int64_t k, double t, double t_next)
+{
+    Pool *pool = (Pool *)plan->workers;
+    int32_t i;
+
+    if (plan->gauss_seidel) {
+        w0->phase = PHASE_ADVANCE;
+        for (i = 0; i < plan->n_components; i++) {
+            int64_t m = plan->components[i].step_multiple;
+            if (k % m) continue;
+            if (advance(plan, w0, i, t, step_of(plan, k, m))) break;
+            if (get_blocks(plan, w0, i, plan->components[i].outputs, t_next)) break;
+        }
+        return merge_step(state, w0, 1, PHASE_ADVANCE, PHASE_ADVANCE);
+    }
+    if (pool == NULL) {
+        advance_group(plan, w0, 0, k, t);
+        if (w0->failure == KERNEL_OK) publish_group(plan, w0, 0, k, t_next);
+        return merge_step(state, w0, 1, PHASE_ADVANCE, PHASE_OUTPUTS);
+    }
+    pool->k = k;
+    pool->t = t;
+    pool->t_next = t_next;
+    barrier_wait(&pool->barrier);    /* go */
+    begin_step(w0);
+    advance_group(plan, w0, 0, k, t);
+    barrier_wait(&pool->barrier);    /* every input set and every step made before any output is read */
+    if (!any_failed(pool->workers, pool->n)) publish_group(plan, w0, 0, k, t_next);
+    barrier_wait(&pool->barrier);    /* every output in its slot */
+    return merge_step(state, pool->workers, pool->n, PHASE_ADVANCE, PHASE_OUTPUTS);
+}
+
+static void *worker_main(void *arg)
+{
+    const WorkerStart *start = (const WorkerStart *)arg;
+    Pool *pool = start->pool;
+    Worker *w = &pool->workers[start->group];
+    for (;;) {
+        barrier_wait(&pool->barrier);    /* go */
+        if (pool->quit) return NULL;
+        begin_step(w);
+        advance_group(pool->plan, w, start->group, pool->k, pool->t);
+        barrier_wait(&pool->barrier);
+        if (!any_failed(pool->workers, pool->n)) publish_group(pool->plan, w, start->group, pool->k, pool->t_next);
+        barrier_wait(&pool->barrier);
+    }
+}
+
+static void free_pool(Pool *pool)
+{
+    pthread_cond_destroy(&pool->barrier.wake);
+    pthread_mutex_destroy(&pool->barrier.lock);
+    free(pool->scratch);
+    free(pool->workers);
+    free(pool->starts);
+    free(pool->threads);
+    free(pool);
+}
+
+/* Lets the running workers out of their wait and joins them. */
+static void join_workers(Pool *pool)
+{
+    int32_t g;
+    pool->quit = 1;
+    __atomic_store_n(&pool->barrier.n, pool->started + 1, __ATOMIC_RELEASE);
+    barrier_wait(&pool->barrier);
+    for (g = 1; g <= pool->started; g++) pthread_join(pool->threads[g], NULL);
+}
+
+int32_t kernel_threads_start(KernelPlan *plan)
+{
+    const int32_t n = plan->n_threads;
+    const size_t size = plan->scratch_size > 0 ? (size_t)plan->scratch_size : 1;
+    /* per worker: doubles, then int32s, then bools, each array aligned for a double */
+    const size_t stride = size * (sizeof(double) + sizeof(double) + sizeof(double));
+    Pool *pool;
+    int32_t g;
+    int error;
+
+    if (n <= 1 || plan->workers != NULL) return 0;
+    if (n > KERNEL_MAX_THREADS) return EINVAL;
+    pool = (Pool *)calloc(1, sizeof *pool);
+    if (pool == NULL) return ENOMEM;
+    pool->plan = plan;
+    pool->n = n;
+    pool->threads = (pthread_t *)calloc((size_t)n, sizeof *pool->threads);
+    pool->starts = (WorkerStart *)calloc((size_t)n, sizeof *pool->starts);
+    pool->workers = (Worker *)calloc((size_t)n, sizeof *pool->workers);
+    pool->scratch = calloc((size_t)n, stride);
+    pthread_mutex_init(&pool->barrier.lock, NULL);
+    pthread_cond_init(&pool->barrier.wake, NULL);
+    pool->barrier.n = n;
+    if (!pool->threads || !pool->starts || !pool->workers || !pool->scratch) {
+        free_pool(pool);
+        return ENOMEM;
+    }
+    for (g = 0; g < n; g++) {
+        Worker *w = &pool->workers[g];
+        if (g == 0) {   /* the caller's thread: the plan's scratch */
+            w->scratch_real = plan->scratch_real;
+            w->scratch_int = plan->scratch_int;
+            w->scratch_bool = plan->scratch_bool;
+        } else {
+            char *base = (char *)pool->scratch + (size_t)g * stride;
+            w->scratch_real = (double *)base;
+            w->scratch_int = (int32_t *)(base + size * sizeof(double));
+            w->scratch_bool = (bool *)(base + 2 * size * sizeof(double));
+        }
+        pool->starts[g].pool = pool;
+        pool->starts[g].group = g;
+    }
+    for (g = 1; g < n; g++) {
+        error = pthread_create(&pool->threads[g], NULL, worker_main, &pool->starts[g]);
+        if (error) {
+            join_workers(pool);
+            free_pool(pool);
+            return error;
+        }
+        pool->started = g;
+    }
+    plan->workers = pool;
+    return 0;
+}
+
+void kernel_threads_stop(KernelPlan *plan)
+{
+    Pool *pool = (Pool *)plan->workers;
+    if (pool == NULL) return;
+    join_workers(pool);
+    free_pool(pool);
+    plan->workers = NULL;
+}
+
+/* ---- the loop ---------------------------------------------------------------------- */
+
 int32_t kernel_run(KernelPlan *plan, KernelState *state, int64_t k_end)
 {
+    Pool *pool = (Pool *)plan->workers;
+    Worker single;
+    Worker *w0 = pool != NULL ? &pool->workers[0] : &single;
     int64_t k;
-    int32_t i;
-    const int32_t n = plan->n_components;
 
+    if (pool == NULL) {
+        memset(&single, 0, sizeof single);
+        single.scratch_real = plan->scratch_real;
+        single.scratch_int = plan->scratch_int;
+        single.scratch_bool = plan->scratch_bool;
+    }
     state->failure = KERNEL_OK;
     if (k_end > plan->n_steps) k_end = plan->n_steps;
     for (k = state->k_done; k < k_end; k++) {
@@ -351,30 +680,17 @@ int32_t kernel_run(KernelPlan *plan, KernelState *state, int64_t k_end)
         int64_t k_next;
         int recording;
 
-        if (plan->gauss_seidel) {
-            /* each component sees the outputs just produced by those before it */
-            for (i = 0; i < n; i++) {
-                int64_t m = plan->components[i].step_multiple;
-                if (k % m) continue;
-                if (advance(plan, state, i, t, step_of(plan, k, m))) return state->failure;
-                if (get_blocks(plan, state, i, plan->components[i].outputs, t_next)) return state->failure;
-            }
-        } else {
-            /* Jacobi: all advance from the same exchanged values, then all publish */
-            for (i = 0; i < n; i++) {
-                int64_t m = plan->components[i].step_multiple;
-                if (k % m) continue;
-                if (advance(plan, state, i, t, step_of(plan, k, m))) return state->failure;
-            }
-            for (i = 0; i < n; i++) {
-                if (k % plan->components[i].step_multiple) continue;
-                if (get_blocks(plan, state, i, plan->components[i].outputs, t_next)) return state->failure;
-            }
-        }
+        begin_step(w0);
+        if (step_components(plan, state, w0, k, t, t_next) != KERNEL_OK) return state->failure;
         k_next = k + 1;
         recording = k_next % plan->decimation == 0 || k_next == plan->n_steps;
         write_signals(plan, t_next);
-        if (recording && read_extras(plan, state, t_next)) return state->failure;
+        if (recording) {
+            begin_step(w0);
+            w0->phase = PHASE_EXTRAS;
+            read_extras(plan, w0, t_next);
+            if (merge_step(state, w0, 1, PHASE_EXTRAS, PHASE_EXTRAS) != KERNEL_OK) return state->failure;
+        }
         if (any_not_finite(plan->real, plan->n_real)) {
             state->failure = KERNEL_NOT_FINITE;
             state->component = -1;

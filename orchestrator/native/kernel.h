@@ -98,9 +98,17 @@ typedef struct {
     int32_t n_record_readers;     /* components with extras, in the order they are read */
     const int32_t *record_readers;
     int32_t timing;
+    /* threads (Jacobi only): thread g steps components group_first[g] ..
+     * group_first[g + 1] - 1, a contiguous run of the stepping order; 1 thread: the
+     * caller's; more: persistent workers started by kernel_threads_start */
+    int32_t n_threads;
+    const int32_t *group_first;   /* n_threads + 1 boundaries */
+    int64_t scratch_size;         /* length of each scratch array (the largest block) */
+    void *workers;                /* the running worker pool, NULL when none */
 } KernelPlan;
 
 #define KERNEL_MAX_WARNINGS 16
+#define KERNEL_MAX_THREADS 64
 
 typedef struct {
     int32_t component;
@@ -125,6 +133,13 @@ typedef struct {
  * state->failure: KERNEL_OK at the end of the chunk, else the step that failed is
  * not counted in k_done and the state names the component, call, status and time. */
 int32_t kernel_run(KernelPlan *plan, KernelState *state, int64_t k_end);
+
+/* Starts plan->n_threads - 1 worker threads (the caller is the first), waiting for
+ * kernel_run. Returns 0, or an errno (no thread is left running then). */
+int32_t kernel_threads_start(KernelPlan *plan);
+
+/* Stops and joins the workers of kernel_threads_start (nothing when none run). */
+void kernel_threads_stop(KernelPlan *plan);
 
 /* The layout version Python checks before it builds a plan. */
 int32_t kernel_abi_version(void);

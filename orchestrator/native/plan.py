@@ -6,9 +6,13 @@ adapters (:class:`~orchestrator.adapters.FmiCalls`), per component and kind the 
 value references with the buffer slots they are gathered from and the output value
 references with the first slot of their block, the signal tables, the recorded slots
 and the recorded extras; it points into the Stepping's buffers and into arrays it
-keeps alive itself."""
+keeps alive itself, and the groups of components its threads step
+(:mod:`.threads`)."""
 from __future__ import annotations
 
+import ctypes
+import os
+import weakref
 from ctypes import c_bool, c_double, c_int32, c_int64, c_uint32
 
 import numpy as np
@@ -16,6 +20,7 @@ import numpy as np
 from ..exchange import BUFFER_DTYPES
 from .binding import (INTERPOLATION_CODES, KIND_INDEX, KINDS, KernelBlock, KernelComponent, KernelPlan, KernelSignal,
                       load_library, pointer_to)
+from .threads import group_boundaries
 
 #: the master algorithms the kernel steps (plain fixed-step Jacobi and Gauss-Seidel)
 KERNEL_METHODS = ("jacobi", "gauss-seidel")
@@ -54,9 +59,11 @@ class NativePlan:
     """The kernel's plan of a prepared ``orchestrator.stepping.Stepping``, built once,
     with every array it points into (kept alive as long as the plan).
 
-    ``timing``: the kernel times doStep and the FMUs' set/get calls."""
+    ``timing``: the kernel times doStep and the FMUs' set/get calls. ``threads``: the
+    threads that step it (:func:`.threads.thread_count` decides; more than one only
+    under Jacobi); their workers run from :meth:`start_threads` to :meth:`stop_threads`."""
 
-    def __init__(self, stepping, timing: bool = False):
+    def __init__(self, stepping, timing: bool = False, threads: int = 1):
         reason = coupling_reason(stepping)
         if reason is not None:
             raise ValueError(f"the native engine cannot step this run: {reason}")
@@ -71,7 +78,37 @@ class NativePlan:
         self._bind_components(plan)
         self._bind_signals(plan)
         self._bind_recording(plan)
+        self._bind_groups(plan, 1 if stepping.gauss_seidel else threads)
         self.plan = plan
+        self._stop = None
+
+    def _bind_groups(self, plan: KernelPlan, threads: int) -> None:
+        bounds = group_boundaries([entry.multiple for entry in self.stepping.plan], threads)
+        plan.n_threads = len(bounds) - 1
+        plan.group_first = pointer_to(self._array(bounds, np.int32), c_int32)
+
+    @property
+    def n_threads(self) -> int:
+        return self.plan.n_threads
+
+    def start_threads(self) -> None:
+        """Starts the plan's worker threads (none for one thread); OSError when the
+        system does not give them."""
+        if self.plan.n_threads <= 1 or self._stop is not None:
+            return
+        lib = load_library()
+        error = lib.kernel_threads_start(ctypes.byref(self.plan))
+        if error:
+            raise OSError(error, f"the stepping kernel could not start {self.plan.n_threads - 1} worker threads: "
+                                 f"{os.strerror(error)}")
+        # the workers are stopped when the plan goes, if nobody stopped them before
+        self._stop = weakref.finalize(self, lib.kernel_threads_stop, ctypes.byref(self.plan))
+
+    def stop_threads(self) -> None:
+        """Stops and joins the worker threads (nothing when none run)."""
+        if self._stop is not None:
+            self._stop()
+            self._stop = None
 
     def _array(self, values, dtype) -> np.ndarray:
         array = np.ascontiguousarray(values, dtype=dtype)
@@ -121,6 +158,7 @@ class NativePlan:
         self.components = components
         plan.n_components = len(entries)
         plan.components = components
+        plan.scratch_size = largest
         plan.scratch_real = pointer_to(self._array(np.zeros(largest), np.float64), c_double)
         plan.scratch_int = pointer_to(self._array(np.zeros(largest), np.int32), c_int32)
         plan.scratch_bool = pointer_to(self._array(np.zeros(largest), np.bool_), c_bool)
