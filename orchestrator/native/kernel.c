@@ -49,27 +49,36 @@ typedef struct {
  * recorded extras (read by the first thread alone) count as the last. */
 enum { PHASE_ADVANCE = 0, PHASE_OUTPUTS = 1, PHASE_EXTRAS = 2, PHASES = 3 };
 
-/* What one thread needs of its own: scratch for gathered inputs, the Warning
- * statuses of the step so far per phase, and its first failure. Each thread writes
- * only its own, so a step's outcome is merged in stepping order afterwards. */
+/* What one thread needs of its own: scratch for gathered inputs, where the outputs
+ * it reads go, the Warning statuses of the step so far per phase, and its first
+ * failure per phase. Each thread writes only its own, so a step's outcome is merged
+ * in stepping order afterwards. */
+typedef struct {
+    int32_t failure;   /* KERNEL_OK, or the first failure of the phase's calls */
+    int32_t component, call, status;
+    double time;
+} Failure;
+
 typedef struct {
     double *scratch_real;
     int32_t *scratch_int;
     bool *scratch_bool;
+    double *out_real;
+    int32_t *out_int;
+    int32_t *out_bool;
     int32_t phase;
     WarningList noted[PHASES];
-    int32_t failure;   /* KERNEL_OK, or the first failure of its calls this step */
-    int32_t component, call, status;
-    double time;
+    Failure failed[PHASES];
 } Worker;
 
 static void note_failure(Worker *w, int32_t failure, int32_t component, int32_t call, int32_t status, double t)
 {
-    w->failure = failure;
-    w->component = component;
-    w->call = call;
-    w->status = status;
-    w->time = t;
+    Failure *f = &w->failed[w->phase];
+    f->failure = failure;
+    f->component = component;
+    f->call = call;
+    f->status = status;
+    f->time = t;
 }
 
 static void note_warning(WarningList *list, int32_t component, int32_t call, double t)
@@ -186,7 +195,8 @@ static int set_inputs(const KernelPlan *plan, Worker *w, int32_t index, double t
 }
 
 /* Reads one set of blocks (the outputs, or the recorded extras) straight into their
- * contiguous slots of the exchange buffers. */
+ * contiguous slots of the thread's output buffers (the exchange buffers, or a
+ * worker's copy of them, see step_components). */
 static int get_blocks(const KernelPlan *plan, Worker *w, int32_t index,
                       const KernelBlock blocks[KERNEL_KINDS], double t)
 {
@@ -200,8 +210,8 @@ static int get_blocks(const KernelPlan *plan, Worker *w, int32_t index,
     if (b->n) {
         if (plan->timing) started = now_s();
         status = c->fmi_version == 3
-            ? ((fmi3GetFloat64TYPE *)c->get[KERNEL_REAL])(c->instance, b->vr, (size_t)b->n, plan->real + b->first, (size_t)b->n)
-            : ((fmi2GetRealTYPE *)c->get[KERNEL_REAL])(c->instance, b->vr, (size_t)b->n, plan->real + b->first);
+            ? ((fmi3GetFloat64TYPE *)c->get[KERNEL_REAL])(c->instance, b->vr, (size_t)b->n, w->out_real + b->first, (size_t)b->n)
+            : ((fmi2GetRealTYPE *)c->get[KERNEL_REAL])(c->instance, b->vr, (size_t)b->n, w->out_real + b->first);
         if (plan->timing) add_exchange_time(plan, index, started);
         if (failed(w, index, KERNEL_CALL_GET, status, t)) return 1;
     }
@@ -209,8 +219,8 @@ static int get_blocks(const KernelPlan *plan, Worker *w, int32_t index,
     if (b->n) {
         if (plan->timing) started = now_s();
         status = c->fmi_version == 3
-            ? ((fmi3GetInt32TYPE *)c->get[KERNEL_INTEGER])(c->instance, b->vr, (size_t)b->n, plan->integer + b->first, (size_t)b->n)
-            : ((fmi2GetIntegerTYPE *)c->get[KERNEL_INTEGER])(c->instance, b->vr, (size_t)b->n, plan->integer + b->first);
+            ? ((fmi3GetInt32TYPE *)c->get[KERNEL_INTEGER])(c->instance, b->vr, (size_t)b->n, w->out_int + b->first, (size_t)b->n)
+            : ((fmi2GetIntegerTYPE *)c->get[KERNEL_INTEGER])(c->instance, b->vr, (size_t)b->n, w->out_int + b->first);
         if (plan->timing) add_exchange_time(plan, index, started);
         if (failed(w, index, KERNEL_CALL_GET, status, t)) return 1;
     }
@@ -219,9 +229,9 @@ static int get_blocks(const KernelPlan *plan, Worker *w, int32_t index,
         if (plan->timing) started = now_s();
         if (c->fmi_version == 3) {
             status = ((fmi3GetBooleanTYPE *)c->get[KERNEL_BOOLEAN])(c->instance, b->vr, (size_t)b->n, w->scratch_bool, (size_t)b->n);
-            for (i = 0; i < b->n; i++) plan->boolean[b->first + i] = w->scratch_bool[i] ? 1 : 0;
+            for (i = 0; i < b->n; i++) w->out_bool[b->first + i] = w->scratch_bool[i] ? 1 : 0;
         } else {
-            status = ((fmi2GetBooleanTYPE *)c->get[KERNEL_BOOLEAN])(c->instance, b->vr, (size_t)b->n, plan->boolean + b->first);
+            status = ((fmi2GetBooleanTYPE *)c->get[KERNEL_BOOLEAN])(c->instance, b->vr, (size_t)b->n, w->out_bool + b->first);
         }
         if (plan->timing) add_exchange_time(plan, index, started);
         if (failed(w, index, KERNEL_CALL_GET, status, t)) return 1;
@@ -433,6 +443,9 @@ struct Pool {
     WorkerStart *starts;
     Worker *workers;         /* [n] */
     void *scratch;           /* the workers' scratch arrays, one allocation */
+    double *out_real;        /* the outputs a threaded step reads, copied into the */
+    int32_t *out_int;        /* exchange buffers once every thread is done */
+    int32_t *out_bool;
     Barrier barrier;
     int64_t k;
     double t, t_next;
@@ -447,40 +460,65 @@ static void begin_step(Worker *w)
     for (p = 0; p < PHASES; p++) {
         w->noted[p].n = 0;
         w->noted[p].dropped = 0;
+        w->failed[p].failure = KERNEL_OK;
     }
-    w->failure = KERNEL_OK;
 }
 
-/* Sets the inputs of the group's due components and steps them (Jacobi: all from
- * the same exchanged values); stops at the group's first failure. */
-static void advance_group(const KernelPlan *plan, Worker *w, int32_t group, int64_t k, double t)
+/* Jacobi on one thread: every due component's inputs set and step made from the
+ * exchanged values, then every output read into its slots. */
+static void jacobi_in_order(const KernelPlan *plan, Worker *w, int64_t k, double t, double t_next)
 {
     int32_t i;
     w->phase = PHASE_ADVANCE;
-    for (i = plan->group_first[group]; i < plan->group_first[group + 1]; i++) {
+    for (i = 0; i < plan->n_components; i++) {
         int64_t m = plan->components[i].step_multiple;
         if (k % m) continue;
         if (advance(plan, w, i, t, step_of(plan, k, m))) return;
     }
-}
-
-/* Reads the outputs of the group's stepped components into their slots. */
-static void publish_group(const KernelPlan *plan, Worker *w, int32_t group, int64_t k, double t_next)
-{
-    int32_t i;
     w->phase = PHASE_OUTPUTS;
-    for (i = plan->group_first[group]; i < plan->group_first[group + 1]; i++) {
+    for (i = 0; i < plan->n_components; i++) {
         if (k % plan->components[i].step_multiple) continue;
         if (get_blocks(plan, w, i, plan->components[i].outputs, t_next)) return;
     }
 }
 
-static int any_failed(const Worker *workers, int32_t n)
+/* Jacobi for one thread's group: each due component's inputs set, step made and
+ * outputs read in one go, the outputs into the pool's copy of the exchange buffers,
+ * so that no thread reads an output of this step as an input. The calls one thread
+ * would make stay the same: after a failed set or doStep nothing more; after a failed
+ * get the remaining sets and steps (one thread makes them before any get), no more
+ * gets. */
+static void jacobi_group(const KernelPlan *plan, Worker *w, int32_t group, int64_t k, double t, double t_next)
 {
-    int32_t g;
-    for (g = 0; g < n; g++)
-        if (workers[g].failure != KERNEL_OK) return 1;
-    return 0;
+    int32_t i;
+    for (i = plan->group_first[group]; i < plan->group_first[group + 1]; i++) {
+        int64_t m = plan->components[i].step_multiple;
+        if (k % m) continue;
+        w->phase = PHASE_ADVANCE;
+        if (advance(plan, w, i, t, step_of(plan, k, m))) return;
+        if (w->failed[PHASE_OUTPUTS].failure != KERNEL_OK) continue;
+        w->phase = PHASE_OUTPUTS;
+        get_blocks(plan, w, i, plan->components[i].outputs, t_next);
+    }
+}
+
+/* Copies the outputs the threads read this step into the exchange buffers. */
+static void publish_outputs(const KernelPlan *plan, const Pool *pool, int64_t k)
+{
+    int32_t i;
+    for (i = 0; i < plan->n_components; i++) {
+        const KernelBlock *b = plan->components[i].outputs;
+        if (k % plan->components[i].step_multiple) continue;
+        if (b[KERNEL_REAL].n)
+            memcpy(plan->real + b[KERNEL_REAL].first, pool->out_real + b[KERNEL_REAL].first,
+                   (size_t)b[KERNEL_REAL].n * sizeof(double));
+        if (b[KERNEL_INTEGER].n)
+            memcpy(plan->integer + b[KERNEL_INTEGER].first, pool->out_int + b[KERNEL_INTEGER].first,
+                   (size_t)b[KERNEL_INTEGER].n * sizeof(int32_t));
+        if (b[KERNEL_BOOLEAN].n)
+            memcpy(plan->boolean + b[KERNEL_BOOLEAN].first, pool->out_bool + b[KERNEL_BOOLEAN].first,
+                   (size_t)b[KERNEL_BOOLEAN].n * sizeof(int32_t));
+    }
 }
 
 /* Appends one list of Warning statuses to the state's, as one thread noting them in
@@ -496,25 +534,24 @@ static void merge_warnings(KernelState *state, const WarningList *list)
 }
 
 /* Merges the threads' outcome of phases `from` .. `to` into the state in stepping
- * order (the groups are contiguous runs of it, in thread order): what one thread
- * would have noted, up to and including the first failure, which it reports; what
- * threads after the failing one did in that phase is dropped, since one thread would
- * not have got there. */
+ * order (the groups are contiguous runs of it, in thread order), phase by phase:
+ * what one thread would have noted, up to and including the first failure, which it
+ * reports; what came after it, one thread would not have got to. */
 static int32_t merge_step(KernelState *state, const Worker *workers, int32_t n, int from, int to)
 {
     int p;
     int32_t g;
     for (p = from; p <= to; p++) {
         for (g = 0; g < n; g++) {
-            const Worker *w = &workers[g];
-            merge_warnings(state, &w->noted[p]);
-            if (w->failure != KERNEL_OK && w->phase == p) {
-                state->failure = w->failure;
-                state->component = w->component;
-                state->call = w->call;
-                state->status = w->status;
-                state->time = w->time;
-                return w->failure;
+            const Failure *f = &workers[g].failed[p];
+            merge_warnings(state, &workers[g].noted[p]);
+            if (f->failure != KERNEL_OK) {
+                state->failure = f->failure;
+                state->component = f->component;
+                state->call = f->call;
+                state->status = f->status;
+                state->time = f->time;
+                return f->failure;
             }
         }
     }
@@ -523,37 +560,38 @@ static int32_t merge_step(KernelState *state, const Worker *workers, int32_t n, 
 
 /* The components' calls of macro step k: Gauss-Seidel on the caller's thread (each
  * component sees the outputs just produced by those before it), Jacobi by the groups,
- * on the pool's threads when it runs. */
-static int32_t step_components(KernelPlan *plan, KernelState *state, Worker *w0, int64_t k, double t, double t_next)
+ * on the pool's threads when it runs, joined at one barrier before and one after. */
+static int32_t step_components(KernelPlan *plan, KernelState *state, Worker *serial, int64_t k, double t, double t_next)
 {
     Pool *pool = (Pool *)plan->workers;
+    Worker *w0;
     int32_t i;
 
     if (plan->gauss_seidel) {
-        w0->phase = PHASE_ADVANCE;
+        serial->phase = PHASE_ADVANCE;
         for (i = 0; i < plan->n_components; i++) {
             int64_t m = plan->components[i].step_multiple;
             if (k % m) continue;
-            if (advance(plan, w0, i, t, step_of(plan, k, m))) break;
-            if (get_blocks(plan, w0, i, plan->components[i].outputs, t_next)) break;
+            if (advance(plan, serial, i, t, step_of(plan, k, m))) break;
+            if (get_blocks(plan, serial, i, plan->components[i].outputs, t_next)) break;
         }
-        return merge_step(state, w0, 1, PHASE_ADVANCE, PHASE_ADVANCE);
+        return merge_step(state, serial, 1, PHASE_ADVANCE, PHASE_ADVANCE);
     }
     if (pool == NULL) {
-        advance_group(plan, w0, 0, k, t);
-        if (w0->failure == KERNEL_OK) publish_group(plan, w0, 0, k, t_next);
-        return merge_step(state, w0, 1, PHASE_ADVANCE, PHASE_OUTPUTS);
+        jacobi_in_order(plan, serial, k, t, t_next);
+        return merge_step(state, serial, 1, PHASE_ADVANCE, PHASE_OUTPUTS);
     }
+    w0 = &pool->workers[0];
     pool->k = k;
     pool->t = t;
     pool->t_next = t_next;
     barrier_wait(&pool->barrier);    /* go */
     begin_step(w0);
-    advance_group(plan, w0, 0, k, t);
-    barrier_wait(&pool->barrier);    /* every input set and every step made before any output is read */
-    if (!any_failed(pool->workers, pool->n)) publish_group(plan, w0, 0, k, t_next);
-    barrier_wait(&pool->barrier);    /* every output in its slot */
-    return merge_step(state, pool->workers, pool->n, PHASE_ADVANCE, PHASE_OUTPUTS);
+    jacobi_group(plan, w0, 0, k, t, t_next);
+    barrier_wait(&pool->barrier);    /* every thread done */
+    if (merge_step(state, pool->workers, pool->n, PHASE_ADVANCE, PHASE_OUTPUTS) != KERNEL_OK) return state->failure;
+    publish_outputs(plan, pool, k);
+    return KERNEL_OK;
 }
 
 static void *worker_main(void *arg)
@@ -565,9 +603,7 @@ static void *worker_main(void *arg)
         barrier_wait(&pool->barrier);    /* go */
         if (pool->quit) return NULL;
         begin_step(w);
-        advance_group(pool->plan, w, start->group, pool->k, pool->t);
-        barrier_wait(&pool->barrier);
-        if (!any_failed(pool->workers, pool->n)) publish_group(pool->plan, w, start->group, pool->k, pool->t_next);
+        jacobi_group(pool->plan, w, start->group, pool->k, pool->t, pool->t_next);
         barrier_wait(&pool->barrier);
     }
 }
@@ -577,6 +613,9 @@ static void free_pool(Pool *pool)
     pthread_cond_destroy(&pool->barrier.wake);
     pthread_mutex_destroy(&pool->barrier.lock);
     free(pool->scratch);
+    free(pool->out_real);
+    free(pool->out_int);
+    free(pool->out_bool);
     free(pool->workers);
     free(pool->starts);
     free(pool->threads);
@@ -599,11 +638,17 @@ int32_t kernel_threads_start(KernelPlan *plan)
     const size_t size = plan->scratch_size > 0 ? (size_t)plan->scratch_size : 1;
     /* per worker: doubles, then int32s, then bools, each array aligned for a double */
     const size_t stride = size * (sizeof(double) + sizeof(double) + sizeof(double));
+    int64_t extent[KERNEL_KINDS] = {1, 1, 1};   /* output slots per kind: up to the last block's end */
     Pool *pool;
-    int32_t g;
+    int32_t g, i, kind;
     int error;
 
     if (n <= 1 || plan->workers != NULL) return 0;
+    for (i = 0; i < plan->n_components; i++)
+        for (kind = 0; kind < KERNEL_KINDS; kind++) {
+            const KernelBlock *b = &plan->components[i].outputs[kind];
+            if (b->n && b->first + b->n > extent[kind]) extent[kind] = b->first + b->n;
+        }
     if (n > KERNEL_MAX_THREADS) return EINVAL;
     pool = (Pool *)calloc(1, sizeof *pool);
     if (pool == NULL) return ENOMEM;
@@ -613,10 +658,14 @@ int32_t kernel_threads_start(KernelPlan *plan)
     pool->starts = (WorkerStart *)calloc((size_t)n, sizeof *pool->starts);
     pool->workers = (Worker *)calloc((size_t)n, sizeof *pool->workers);
     pool->scratch = calloc((size_t)n, stride);
+    pool->out_real = (double *)calloc((size_t)extent[KERNEL_REAL], sizeof(double));
+    pool->out_int = (int32_t *)calloc((size_t)extent[KERNEL_INTEGER], sizeof(int32_t));
+    pool->out_bool = (int32_t *)calloc((size_t)extent[KERNEL_BOOLEAN], sizeof(int32_t));
     pthread_mutex_init(&pool->barrier.lock, NULL);
     pthread_cond_init(&pool->barrier.wake, NULL);
     pool->barrier.n = n;
-    if (!pool->threads || !pool->starts || !pool->workers || !pool->scratch) {
+    if (!pool->threads || !pool->starts || !pool->workers || !pool->scratch || !pool->out_real || !pool->out_int
+        || !pool->out_bool) {
         free_pool(pool);
         return ENOMEM;
     }
@@ -632,6 +681,9 @@ int32_t kernel_threads_start(KernelPlan *plan)
             w->scratch_int = (int32_t *)(base + size * sizeof(double));
             w->scratch_bool = (bool *)(base + 2 * size * sizeof(double));
         }
+        w->out_real = pool->out_real;
+        w->out_int = pool->out_int;
+        w->out_bool = pool->out_bool;
         pool->starts[g].pool = pool;
         pool->starts[g].group = g;
     }
@@ -661,17 +713,16 @@ void kernel_threads_stop(KernelPlan *plan)
 
 int32_t kernel_run(KernelPlan *plan, KernelState *state, int64_t k_end)
 {
-    Pool *pool = (Pool *)plan->workers;
-    Worker single;
-    Worker *w0 = pool != NULL ? &pool->workers[0] : &single;
+    Worker serial;   /* the caller's calls outside a threaded step: plan scratch, exchange buffers */
     int64_t k;
 
-    if (pool == NULL) {
-        memset(&single, 0, sizeof single);
-        single.scratch_real = plan->scratch_real;
-        single.scratch_int = plan->scratch_int;
-        single.scratch_bool = plan->scratch_bool;
-    }
+    memset(&serial, 0, sizeof serial);
+    serial.scratch_real = plan->scratch_real;
+    serial.scratch_int = plan->scratch_int;
+    serial.scratch_bool = plan->scratch_bool;
+    serial.out_real = plan->real;
+    serial.out_int = plan->integer;
+    serial.out_bool = plan->boolean;
     state->failure = KERNEL_OK;
     if (k_end > plan->n_steps) k_end = plan->n_steps;
     for (k = state->k_done; k < k_end; k++) {
@@ -680,16 +731,16 @@ int32_t kernel_run(KernelPlan *plan, KernelState *state, int64_t k_end)
         int64_t k_next;
         int recording;
 
-        begin_step(w0);
-        if (step_components(plan, state, w0, k, t, t_next) != KERNEL_OK) return state->failure;
+        begin_step(&serial);
+        if (step_components(plan, state, &serial, k, t, t_next) != KERNEL_OK) return state->failure;
         k_next = k + 1;
         recording = k_next % plan->decimation == 0 || k_next == plan->n_steps;
         write_signals(plan, t_next);
         if (recording) {
-            begin_step(w0);
-            w0->phase = PHASE_EXTRAS;
-            read_extras(plan, w0, t_next);
-            if (merge_step(state, w0, 1, PHASE_EXTRAS, PHASE_EXTRAS) != KERNEL_OK) return state->failure;
+            begin_step(&serial);
+            serial.phase = PHASE_EXTRAS;
+            read_extras(plan, &serial, t_next);
+            if (merge_step(state, &serial, 1, PHASE_EXTRAS, PHASE_EXTRAS) != KERNEL_OK) return state->failure;
         }
         if (any_not_finite(plan->real, plan->n_real)) {
             state->failure = KERNEL_NOT_FINITE;
