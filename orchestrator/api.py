@@ -220,6 +220,7 @@ def _run_system(system: System, out_dir: Path | None, plots: bool, progress: boo
     summary = run_summary(data, scenario.name, scenario.method, scenario.step_s)
     summary.update(traction_kpis(df, params))
     summary["engine"] = data.engine
+    summary["threads"] = data.threads
     if timing:
         summary["fmu_step_time_s"] = data.fmu_step_time_s
     result = Result(scenario=scenario.name, data=df, summary=summary, complete=data.complete,

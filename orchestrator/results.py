@@ -37,6 +37,7 @@ class RunData:
     units: dict[str, str] = field(default_factory=dict)
     descriptions: dict[str, str] = field(default_factory=dict)
     engine: str | None = None             # the engine that stepped ("native", "python"); None: did not get to step
+    threads: int = 1                      # the threads that stepped each macro step
     loop_time_s: float | None = None      # wall time of the stepping loop alone (complete runs)
     loop_cpu_time_s: float | None = None  # CPU time of the process over that loop
     #: native engine with timing: seconds inside doStep, inside the FMUs' set/get, and in the clock reads

@@ -10,6 +10,7 @@
 #include <errno.h>
 #include <math.h>
 #include <pthread.h>
+#include <sched.h>
 #include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
@@ -386,8 +387,9 @@ static double step_of(const KernelPlan *plan, int64_t k, int64_t m)
 
 /* A reusable barrier for the threads of a plan: spins a while (a macro step of a
  * hundred small FMUs takes tens of microseconds, a sleep and wake-up about as much),
- * then sleeps on a condition variable, so that a thread waiting on a busy machine
- * gives its core away. The generation tells one passage from the next. */
+ * yielding the core now and then (with more threads than free cores the thread it
+ * waits for may need it), then sleeps on a condition variable. The generation tells
+ * one passage from the next. */
 typedef struct {
     pthread_mutex_t lock;
     pthread_cond_t wake;
@@ -397,6 +399,7 @@ typedef struct {
 } Barrier;
 
 #define BARRIER_SPINS 20000
+#define BARRIER_SPINS_PER_YIELD 64
 
 static void cpu_relax(void)
 {
@@ -419,7 +422,8 @@ static void barrier_wait(Barrier *b)
     }
     for (i = 0; i < BARRIER_SPINS; i++) {
         if (__atomic_load_n(&b->generation, __ATOMIC_ACQUIRE) != generation) return;
-        cpu_relax();
+        if (i % BARRIER_SPINS_PER_YIELD == BARRIER_SPINS_PER_YIELD - 1) sched_yield();
+        else cpu_relax();
     }
     pthread_mutex_lock(&b->lock);
     while (__atomic_load_n(&b->generation, __ATOMIC_ACQUIRE) == generation) pthread_cond_wait(&b->wake, &b->lock);
