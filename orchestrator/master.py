@@ -435,5 +435,5 @@ class Master:
         return RunData(time_s=times, columns=ordered, complete=error is None, error=error, wall_time_s=wall_s,
                        steps_done=stepping.k_done if stepping is not None else 0,
                        fmu_step_time_s=fmu_time[0] if fmu_time is not None else None,
-                       units=units, descriptions=descriptions, engine=loop.engine, threads=loop.threads, loop_time_s=loop.wall_s,
-                       loop_cpu_time_s=loop.cpu_s, timing_breakdown_s=loop.breakdown_s)
+                       units=units, descriptions=descriptions, engine=loop.engine, threads=loop.threads,
+                       loop_time_s=loop.wall_s, loop_cpu_time_s=loop.cpu_s, timing_breakdown_s=loop.breakdown_s)

@@ -26,6 +26,6 @@ from .engine import NativeEngine
 from .plan import KERNEL_METHODS, NativePlan, coupling_reason, unsupported_reason
 from .threads import MIN_COMPONENTS_PER_THREAD, check_threads, default_threads, thread_count
 
-__all__ = ["ABI_VERSION", "KERNEL_METHODS", "LIBRARY_NAME", "MAX_THREADS", "MAX_WARNINGS", "MIN_COMPONENTS_PER_THREAD", "NativeEngine",
-           "NativePlan", "check_threads", "coupling_reason", "default_threads", "library_path", "load_library",
-           "thread_count", "unsupported_reason"]
+__all__ = ["ABI_VERSION", "KERNEL_METHODS", "LIBRARY_NAME", "MAX_THREADS", "MAX_WARNINGS", "MIN_COMPONENTS_PER_THREAD",
+           "NativeEngine", "NativePlan", "check_threads", "coupling_reason", "default_threads", "library_path",
+           "load_library", "thread_count", "unsupported_reason"]

@@ -33,6 +33,7 @@ LAYERS = [
     ["adapters.", "iterative", "extrapolation", "stepcontrol", "snapshot"],  # FMI adapters; iterative coupling;
                                                      # input slopes; step control; system snapshots
     ["native.binding"],                              # the kernel's ctypes mirrors and library
+    ["native.threads"],                              # how many threads, which components each steps
     ["native.plan"],                                 # what the kernel steps; its plan of a Stepping
     ["native.engine"],                               # the kernel run as an engine
     ["native.", "preflight"],                        # the compiled stepping engine (over adapters' FMI calls);

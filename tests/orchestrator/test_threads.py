@@ -9,7 +9,6 @@ import ctypes
 import json
 import logging
 
-import numpy as np
 import pytest
 
 import orchestrator
@@ -166,20 +165,25 @@ def test_failed_call_in_a_thread_reported_as_on_one_thread(monkeypatch, failing,
     assert_same_bytes(one, run_threads(doc, 2))
 
 
+def logged_runs(doc: dict, caplog) -> tuple[dict[int, RunData], dict[int, list]]:
+    """The runs on one and two threads, and what each logged at WARNING and above
+    from the master's and the FMUs' loggers (logger name and message, in order)."""
+    runs, logs = {}, {}
+    for threads in (1, 2):
+        caplog.clear()
+        with caplog.at_level(logging.WARNING):
+            runs[threads] = run_threads(doc, threads)
+        logs[threads] = [(r.name, r.getMessage()) for r in caplog.records if r.name.startswith("orchestrator.")]
+    return runs, logs
+
+
 def test_warnings_from_threads_logged_in_stepping_order(monkeypatch, caplog):
     """Warning statuses from both groups' doSteps (trains 0 and 3, every step from
     0.1 s) are logged as one thread logs them: the same messages in the same order,
     the first KERNEL_MAX_WARNINGS of a chunk one by one."""
     wrap_calls(monkeypatch, {"t0_vehicle": ("do_step", 0.1, 1), "t3_vehicle": ("do_step", 0.1, 1)})
-    doc = replicated_scenario("realistic1", 4, stop_time_s=0.3)
-    logs = {}
-    for threads in (1, 2):
-        caplog.clear()
-        with caplog.at_level(logging.WARNING):
-            data = run_threads(doc, threads)
-        assert data.complete and data.threads == threads
-        logs[threads] = [(r.name, r.getMessage()) for r in caplog.records
-                         if r.name.startswith(("orchestrator.fmu", "orchestrator.native"))]
+    runs, logs = logged_runs(replicated_scenario("realistic1", 4, stop_time_s=0.3), caplog)
+    assert all(data.complete and data.threads == threads for threads, data in runs.items())
     assert logs[1] == logs[2]
     names = [name for name, _ in logs[1]]
     assert names[:2] == ["orchestrator.fmu.t0_vehicle", "orchestrator.fmu.t3_vehicle"]
@@ -221,8 +225,6 @@ def test_cli_threads_option_same_results(tmp_path):
                      "--threads", threads]) == 0
         assert json.loads((tmp_path / threads / "summary.json").read_text())["threads"] == int(threads)
     assert (tmp_path / "1" / "results.csv").read_bytes() == (tmp_path / "2" / "results.csv").read_bytes()
-    assert np.array_equal(np.frombuffer((tmp_path / "1" / "results.csv").read_bytes(), np.uint8),
-                          np.frombuffer((tmp_path / "2" / "results.csv").read_bytes(), np.uint8))
 
 
 def test_no_warning_from_a_call_one_thread_would_not_make(monkeypatch, caplog):
@@ -231,13 +233,7 @@ def test_no_warning_from_a_call_one_thread_would_not_make(monkeypatch, caplog):
     get after the failed one, so logs no Warning of train 1 at that step: neither do
     two, and the rest of what is logged is the same."""
     wrap_calls(monkeypatch, {"t0_vehicle": ("get", 0.5, 3), "t1_vehicle": ("get", 0.5, 1)})
-    doc = replicated_scenario("realistic1", 4, stop_time_s=1.0)
-    logs = {}
-    for threads in (1, 2):
-        caplog.clear()
-        with caplog.at_level(logging.WARNING):
-            data = run_threads(doc, threads)
-        assert not data.complete and data.error.startswith("t0_vehicle: fmi2Get (outputs) at t = 0.501 s")
-        logs[threads] = [(r.name, r.getMessage()) for r in caplog.records if r.name.startswith("orchestrator.")]
+    runs, logs = logged_runs(replicated_scenario("realistic1", 4, stop_time_s=1.0), caplog)
+    assert all(data.error.startswith("t0_vehicle: fmi2Get (outputs) at t = 0.501 s") for data in runs.values())
     assert not any(name == "orchestrator.fmu.t1_vehicle" for name, _ in logs[1])
     assert logs[1] == logs[2]
