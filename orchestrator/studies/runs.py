@@ -179,7 +179,9 @@ def execute_run(task: RunTask) -> dict[str, Any]:
         with _quiet_orchestrator_log():
             run_started = time.perf_counter()
             try:
-                result = run(task.scenario, overrides=task.overrides, plots=False, from_snapshot=task.from_snapshot)
+                # one thread per run: a study's parallelism is its runs, one worker per core
+                result = run(task.scenario, overrides=task.overrides, plots=False, from_snapshot=task.from_snapshot,
+                             threads=1)
             finally:
                 row["run_time_s"] = time.perf_counter() - run_started
         if result.complete:
