@@ -59,14 +59,37 @@ MUTANTS = [
         "the master plans every component at the base step, ignoring step_multiple (both engines)"),
     Mutant(
         "kernel-step-multiple-ignored", "orchestrator/native/kernel.c",
-        """            /* Jacobi: all advance from the same exchanged values, then all publish */
-            for (i = 0; i < n; i++) {
-                int64_t m = plan->components[i].step_multiple;""",
-        """            /* Jacobi: all advance from the same exchanged values, then all publish */
-            for (i = 0; i < n; i++) {
-                int64_t m = 1;""",
+        """    w->phase = PHASE_ADVANCE;
+    for (i = 0; i < plan->n_components; i++) {
+        int64_t m = plan->components[i].step_multiple;""",
+        """    w->phase = PHASE_ADVANCE;
+    for (i = 0; i < plan->n_components; i++) {
+        int64_t m = 1;""",
         ("tests/orchestrator/test_engines.py::test_multi_rate_identical_on_both_engines",),
         "the native kernel (the default engine) advances every Jacobi component at every base step"),
+    Mutant(
+        "kernel-threads-outputs-unbuffered", "orchestrator/native/kernel.c",
+        "        w->out_real = pool->out_real;",
+        "        w->out_real = plan->real;",
+        ("tests/orchestrator/test_threads.py::test_shipped_scenario_identical_on_1_2_and_3_threads",),
+        "the kernel's threads read each Real output straight into the exchange buffer, where components "
+        "stepped after it in the same step read it (Jacobi broken on more than one thread)"),
+    Mutant(
+        "kernel-threads-failure-of-the-last-group", "orchestrator/native/kernel.c",
+        """        for (g = 0; g < n; g++) {
+            const Failure *f = &workers[g].failed[p];""",
+        """        for (g = n - 1; g >= 0; g--) {
+            const Failure *f = &workers[g].failed[p];""",
+        ("tests/orchestrator/test_threads.py",),
+        "a threaded step's failures and warnings merged from the last group first: the run names a component "
+        "one thread would not have reached", keyword="error_in_a_thread or warnings_from_threads"),
+    Mutant(
+        "kernel-threads-get-after-a-failed-get", "orchestrator/native/kernel.c",
+        """        if (w->failed[PHASE_OUTPUTS].failure != KERNEL_OK) continue;
+""",
+        "",
+        ("tests/orchestrator/test_threads.py::test_no_warning_from_a_call_one_thread_would_not_make",),
+        "a thread goes on reading outputs after a failed get, logging Warning statuses one thread never sees"),
     Mutant(
         "python-jacobi-publishes-early", "orchestrator/stepping.py",
         """    for m, set_inputs, do_step, _ in due:
