@@ -161,7 +161,7 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
         plots: bool = True, progress: bool = False, timing: bool = False,
         fmu_logging: bool = False, engine: str = "native", snapshot_at_s: float | None = None,
         snapshot_file: str | Path | None = None, from_snapshot: str | Path | None = None,
-        csv: bool = False) -> Result:
+        csv: bool = False, threads: int | None = None) -> Result:
     """Run a scenario (a built-in name such as ``"paper1"``, a path, or a dict).
 
     Everything is checked first: a bad scenario (also one whose settings or signal
@@ -177,15 +177,20 @@ def run(scenario: str | Path | dict, out_dir: str | Path | None = None,
     ``engine``: ``"native"`` (the compiled stepping kernel; a system it cannot step,
     such as one with a Model Exchange component, runs on Python) or ``"python"``
     (the reference loop); both give the same results bit for bit.
+    ``threads``: the native engine's threads per Jacobi macro step (None: the
+    machine's cores, fewer for a small system; ValueError outside 1 ..
+    ``orchestrator.native.MAX_THREADS``); the results are the same for any count.
     ``snapshot_at_s`` and ``snapshot_file``: save the whole system at that time
     (:mod:`orchestrator.snapshot`); ``from_snapshot``: continue from a snapshot file,
     a fork when the scenario changes signals, tunable parameters or the stop time.
     """
+    from .native.threads import check_threads
+    check_threads(threads)
     system = prepare(scenario, overrides, algorithm, step_s, stop_time_s)
     try:  # an unpacked .ssp is needed until run.json has hashed its FMUs
         restore = _snapshot_restore(system, snapshot_at_s, snapshot_file, from_snapshot)
         return _run_system(system, None if out_dir is None else Path(out_dir), plots, progress, timing, fmu_logging,
-                           engine, snapshot_at_s, snapshot_file, restore, csv)
+                           engine, snapshot_at_s, snapshot_file, restore, csv, threads)
     finally:
         release(system.scenario)
 
@@ -211,7 +216,7 @@ def _snapshot_restore(system: System, snapshot_at_s: float | None, snapshot_file
 
 def _run_system(system: System, out_dir: Path | None, plots: bool, progress: bool, timing: bool,
                 fmu_logging: bool, engine: str, snapshot_at_s: float | None, snapshot_file: str | Path | None,
-                restore: tuple | None, csv: bool) -> Result:
+                restore: tuple | None, csv: bool, threads: int | None = None) -> Result:
     from .master import Master
     from .results import build_dataframe, run_summary
     from .traction.kpis import traction_kpis
@@ -225,7 +230,7 @@ def _run_system(system: System, out_dir: Path | None, plots: bool, progress: boo
             check_out_dir(out_dir, scenario.path)
         data = Master(system, logging_on=fmu_logging, factory=factory).run(
             progress=progress, timing=timing, engine=engine, snapshot_at_s=snapshot_at_s,
-            snapshot_file=snapshot_file, restore=restore)
+            snapshot_file=snapshot_file, restore=restore, threads=threads)
     finally:
         factory.close()
     df = build_dataframe(data)
@@ -233,6 +238,7 @@ def _run_system(system: System, out_dir: Path | None, plots: bool, progress: boo
     summary = run_summary(data, scenario.name, scenario.method, scenario.step_s)
     summary.update(traction_kpis(df, params))
     summary["engine"] = data.engine
+    summary["threads"] = data.threads
     if timing:
         summary["fmu_step_time_s"] = data.fmu_step_time_s
     result = Result(scenario=scenario.name, data=df, summary=summary, complete=data.complete,
