@@ -175,9 +175,26 @@ def recorded_variables(sc: Scenario, components: dict[str, Component], file: Pat
 
 
 
+#: Inputs of the built-in FMUs that the interface contract makes optional
+#: (docs/design.md#interface-contract): left unconnected, each selects the behaviour the
+#: contract names for it (PowerSupply: an ideal source behind u_line, no limit on the
+#: returned current; SlipController: no torque limit, the request taken as achieved), so
+#: leaving one so is no forgotten connection to warn of. Keyed by model identifier.
+OPTIONAL_INPUTS = {
+    "PowerSupply": frozenset({"r_source", "i_line_min"}),
+    "SlipController": frozenset({"torque_max", "torque_achieved"}),
+}
+
+
+def _optional(comp: Component, var: Variable) -> bool:
+    identifier = (comp.md.coSimulation or comp.md.modelExchange).modelIdentifier
+    return var.name in OPTIONAL_INPUTS.get(identifier, ())
+
+
 def checked_feeds(sc: Scenario, components: dict[str, Component]) -> tuple[list[Connection], list[SignalFeed], list[str]]:
     """The scenario's connections and signal feeds, each checked, and the inputs nothing
-    feeds ('instance.variable'); an input fed twice is an error."""
+    feeds ('instance.variable') except the contract's optional ones; an input fed twice
+    is an error."""
     file = sc.path
     fed: dict[str, str] = {}  # target ref -> json path of its feeder
 
@@ -199,5 +216,6 @@ def checked_feeds(sc: Scenario, components: dict[str, Component]) -> tuple[list[
         for i, t in enumerate(feed.targets):
             mark_fed(t, f"{sig.json_path}.to[{i}]")
         signals.append(feed)
-    unconnected = [v.ref for comp in components.values() for v in comp.inputs() if v.ref not in fed]
+    unconnected = [v.ref for comp in components.values() for v in comp.inputs()
+                   if v.ref not in fed and not _optional(comp, v)]
     return connections, signals, unconnected

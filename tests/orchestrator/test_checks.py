@@ -30,11 +30,6 @@ def two_supplies() -> dict:
             "line": {"type": "constant", "value": 750.0, "unit": "V", "to": ["supply_a.u_line"]},
             "load": {"type": "constant", "value": 10.0, "to": ["supply_a.i_load_1", "supply_a.i_load_2",
                                                                "supply_b.i_load_1", "supply_b.i_load_2"]},
-            # an ideal source behind u_line: no source resistance, no limit on the returned current
-            "ideal_source": {"type": "constant", "value": 0.0, "unit": "Ohm",
-                             "to": ["supply_a.r_source", "supply_b.r_source"]},
-            "no_return_limit": {"type": "constant", "value": -1e5, "unit": "A",
-                                "to": ["supply_a.i_line_min", "supply_b.i_line_min"]},
         },
         "algorithm": {"step_s": 0.001},
         "recording": {"interval_s": 0.001},  # every step: the charge balance integrates over the 1 ms rows
@@ -259,6 +254,8 @@ def test_unconnected_inputs_are_a_warning(tmp_path, caplog):
     assert "unconnected inputs" in warnings[0]
     assert "supply_a.i_load_2" in warnings[0] and "supply_b.i_load_2" in warnings[0]
     assert "unconnected inputs" in caplog.text
+    # the contract's optional inputs (a supply network's Thevenin equivalent) are no mistake
+    assert "r_source" not in warnings[0] and "i_line_min" not in warnings[0]
 
 
 def test_bad_override_names_the_option(tmp_path):

@@ -221,7 +221,7 @@ def test_cli_threads_option_same_results(tmp_path):
     doc = tmp_path / "trains.json"
     doc.write_text(json.dumps(replicated_scenario("realistic1", 4, stop_time_s=0.5)))
     for threads in ("1", "2"):
-        assert main(["run", str(doc), "--out", str(tmp_path / threads), "--quiet", "--no-plots",
+        assert main(["run", str(doc), "--out", str(tmp_path / threads), "--quiet", "--no-plots", "--csv",
                      "--threads", threads]) == 0
         assert json.loads((tmp_path / threads / "summary.json").read_text())["threads"] == int(threads)
     assert (tmp_path / "1" / "results.csv").read_bytes() == (tmp_path / "2" / "results.csv").read_bytes()
