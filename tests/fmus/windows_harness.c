@@ -21,7 +21,7 @@
 #include "fmi2FunctionTypes.h"
 #include "fmi3FunctionTypes.h"
 
-#define MAX_VALUES 256
+#define MAX_VALUES 1024 /* TractionNetwork has about 600 outputs (64 trains, 32 substations) */
 
 typedef struct {
     char type; /* 'r' Real/Float64, 'i' Integer/Int32, 'b' Boolean */

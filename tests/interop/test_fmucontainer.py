@@ -231,7 +231,11 @@ def test_paper1_container_instance_names(paper1, tmp_path):
         text = text.replace(json.dumps(p1_instance(comp)), json.dumps(f"{comp}.fmu"))
     desc = json.loads(text)
     fmu, log = build_container(folder, "SameName.fmu", False, desc)  # no message about the clash
-    assert "unique" not in log and "ERROR" not in log
+    # fmucontainer logs each input left unconnected as an ERROR; PowerSupply's network
+    # inputs are optional by the interface contract (paper1 leaves them at their start values)
+    optional = ("Input 'Port supply.fmu/r_source' is not connected", "Input 'Port supply.fmu/i_line_min' is not connected")
+    errors = [line for line in log.splitlines() if "ERROR" in line and not line.rstrip().endswith(optional)]
+    assert "unique" not in log and not errors, errors
     with pytest.raises(ValidationError) as err:
         fmpy.read_model_description(str(fmu))
     assert 'The variable name "supply.v_dc" (line 2) is not unique.' in str(err.value)

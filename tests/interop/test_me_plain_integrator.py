@@ -408,7 +408,7 @@ def test_plain_model_exchange_integrator_gets_the_cosimulation_run(scenario):
 
     expected = _expected_start_s(system)
     doc = json.loads(resolve_scenario_path(scenario).read_text())
-    doc["recording"]["decimation"] = 1  # every communication point, as the plain run records
+    doc["recording"] = {"variables": doc["recording"].get("variables", "outputs"), "decimation": 1}  # every communication point, as the plain run records
     cs = api.run(doc, stop_time_s=stop_s, algorithm="jacobi", plots=False).data
     for motor in ("motor_1", "motor_2"):
         t_me = _first_time(me["time"], me[f"{motor}.conducting"])
