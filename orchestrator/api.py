@@ -20,9 +20,9 @@ from .results import Result
 from .scenario import Scenario, load_scenario, resolve_scenario_path, scenario_from_document
 from .system import System, build_system, parameter_values
 
-# The stepping, the table (pandas), the report (jinja2), the figures (matplotlib) and
-# the SSP reader and writer are imported by the functions that use them, so that
-# ``validate`` starts without them.
+# The stepping, the table (pyarrow writes it; pandas only for Result.data), the report
+# (jinja2), the figures (matplotlib) and the SSP reader and writer are imported by the
+# functions that use them, so that ``validate`` starts without them.
 
 log = logging.getLogger(__name__)
 
@@ -141,17 +141,16 @@ def remove_previous_run(out_dir: Path) -> None:
             path.unlink()
 
 
-def _write_outputs(out_dir: Path, system: System, result: Result, df, summary, units, plots: bool, params,
-                   csv: bool) -> None:
+def _write_outputs(out_dir: Path, system: System, result: Result, plots: bool, params, csv: bool) -> None:
     from .report import write_run_report
     from .results import write_results
 
     remove_previous_run(out_dir)
     result.out_dir = out_dir
-    result.files = write_results(out_dir, df, summary, units, csv=csv)
-    if plots and len(df) > 1:
-        from .traction.figures import plot_all  # matplotlib only when drawing
-        result.files += plot_all(df, out_dir, system.scenario, summary, params)
+    result.files = write_results(out_dir, result.time_s, result.columns, result.summary, result.units, csv=csv)
+    if plots and len(result.time_s) > 1:
+        from .traction.figures import plot_all  # matplotlib (and the DataFrame) only when drawing
+        result.files += plot_all(result.data, out_dir, system.scenario, result.summary, params)
     result.files += write_run_report(out_dir, system, result)
 
 
@@ -213,7 +212,7 @@ def _run_system(system: System, out_dir: Path | None, plots: bool, progress: boo
                 fmu_logging: bool, engine: str, snapshot_at_s: float | None, snapshot_file: str | Path | None,
                 restore: tuple | None, csv: bool) -> Result:
     from .master import Master
-    from .results import build_dataframe, run_summary
+    from .results import run_summary
     from .traction.kpis import traction_kpis
 
     scenario = system.scenario
@@ -228,25 +227,24 @@ def _run_system(system: System, out_dir: Path | None, plots: bool, progress: boo
             snapshot_file=snapshot_file, restore=restore)
     finally:
         factory.close()
-    df = build_dataframe(data)
     params = parameter_values(system)
     summary = run_summary(data, scenario.name, scenario.method, scenario.step_s)
-    summary.update(traction_kpis(df, params))
+    summary.update(traction_kpis(data.time_s, data.columns, params))
     summary["engine"] = data.engine
     if timing:
         summary["fmu_step_time_s"] = data.fmu_step_time_s
-    result = Result(scenario=scenario.name, data=df, summary=summary, complete=data.complete,
-                    error=data.error, warnings=list(system.warnings), units=data.units,
+    result = Result(scenario=scenario.name, time_s=data.time_s, columns=data.columns, summary=summary,
+                    complete=data.complete, error=data.error, warnings=list(system.warnings), units=data.units,
                     interrupted_by=data.interrupted_by)
     if out_dir is not None:
         try:
-            _write_outputs(out_dir, system, result, df, summary, data.units, plots, params, csv)
+            _write_outputs(out_dir, system, result, plots, params, csv)
         except OSError as e:
             # keep the run: write it where it can be written, and say where
             fallback = Path(tempfile.mkdtemp(prefix=f"traction-cosim-{out_dir.name}-"))
             result.write_error = f"writing into {out_dir} failed ({e}); the results are in {fallback}"
             log.error("%s", result.write_error)
-            _write_outputs(fallback, system, result, df, summary, data.units, plots, params, csv)
+            _write_outputs(fallback, system, result, plots, params, csv)
     return result
 
 

@@ -1,16 +1,20 @@
 """Results of a run: the data the master recorded, the table, and writing them.
 
-The table is a pandas DataFrame indexed by time (``time_s``) with one column per
-recorded ``component.variable``. It is written as ``results.parquet`` (the primary
-file: compressed, typed, read back with ``pandas.read_parquet``) and, when asked,
-``results.csv``, next to ``summary.json``. A run that stopped early is written as
+The master records one numpy array per ``component.variable`` and the times
+(``time_s``); the summary is computed and the files are written from those arrays.
+The pandas DataFrame indexed by time (:attr:`Result.data`) is built when the Python
+API first asks for it, so a command-line run never imports pandas. The table is
+written as ``results.parquet`` (the primary file: compressed, typed, read back with
+``pandas.read_parquet`` into that same DataFrame) and, when asked, ``results.csv``,
+next to ``summary.json``. A run that stopped early is written as
 ``results.INCOMPLETE.parquet`` (/ ``.csv``) with ``"complete": false`` and the error in
 ``summary.json`` and an ``INCOMPLETE`` marker file, so a partial table is never
 taken for a complete one. Files are written to temporary names and renamed, so an
 interrupted write leaves no file that looks finished.
 
-pandas and pyarrow are imported when a table is built or written, not with this
-module: ``validate`` and ``list`` do not need them.
+pandas is imported when a DataFrame is asked for, pyarrow (its Parquet and CSV
+writers) when the files are written, not with this module: ``validate`` and ``list``
+do not need them.
 
 Nothing here knows about railways: the KPIs are in :mod:`orchestrator.traction`.
 """
@@ -19,7 +23,9 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -53,10 +59,12 @@ class RunData:
 
 @dataclass
 class Result:
-    """What :func:`orchestrator.run` returns."""
+    """What :func:`orchestrator.run` returns: the recorded arrays (``time_s`` and one
+    array per column in ``columns``), the summary, how the run ended, and the files."""
 
     scenario: str
-    data: pd.DataFrame
+    time_s: np.ndarray
+    columns: dict[str, np.ndarray]
     summary: dict[str, Any]
     complete: bool
     error: str | None = None
@@ -68,15 +76,20 @@ class Result:
     #: why the files are not in the folder asked for (out_dir is then a fallback folder)
     write_error: str | None = None
 
+    @cached_property
+    def data(self) -> pd.DataFrame:
+        """The table as a DataFrame indexed by time_s, built on first use."""
+        return build_dataframe(self.time_s, self.columns)
+
     def __getitem__(self, column: str) -> pd.Series:
         return self.data[column]
 
 
-def build_dataframe(run: RunData) -> pd.DataFrame:
+def build_dataframe(time_s: np.ndarray, columns: Mapping[str, np.ndarray]) -> pd.DataFrame:
     """The recorded columns as a DataFrame indexed by time_s."""
     import pandas as pd
 
-    return pd.DataFrame(run.columns, index=pd.Index(run.time_s, name="time_s"))
+    return pd.DataFrame(dict(columns), index=pd.Index(time_s, name="time_s"))
 
 
 def run_summary(run: RunData, scenario_name: str, method: str, step_s: float) -> dict[str, Any]:
@@ -132,6 +145,66 @@ def _atomic(path: Path, write) -> Path:
 #: makes the file smaller (paper1's 270 s: 7.5 MB instead of 13 MB) and writes faster
 #: than dictionary encoding.
 PARQUET_OPTIONS = {"compression": "zstd", "use_dictionary": False}
+#: the pandas type name (pyarrow's ``pandas_type``) of each numpy dtype the master records
+PANDAS_TYPES = {"float64": "float64", "float32": "float32", "int64": "int64", "int32": "int32",
+                "int16": "int16", "int8": "int8", "uint8": "uint8", "bool": "bool"}
+
+
+def _arrow_array(values: np.ndarray):
+    """One column as an Arrow array, from its buffer. pyarrow.array() is not used: it
+    imports pandas to ask whether its argument is a pandas object. A NaN is stored as
+    a null, as pyarrow's conversion of a DataFrame stores it (an empty CSV field)."""
+    import pyarrow as pa
+
+    values = np.ascontiguousarray(values)
+    if values.dtype == np.bool_:
+        data = pa.py_buffer(np.packbits(values, bitorder="little"))
+        return pa.Array.from_buffers(pa.bool_(), len(values), [None, data])
+    validity = None
+    if values.dtype.kind == "f":
+        missing = np.isnan(values)
+        if missing.any():
+            validity = pa.py_buffer(np.packbits(~missing, bitorder="little"))
+    return pa.Array.from_buffers(pa.from_numpy_dtype(values.dtype), len(values), [validity, pa.py_buffer(values)])
+
+
+def _pandas_metadata(time_s: np.ndarray, columns: Mapping[str, np.ndarray]) -> bytes:
+    """The schema metadata by which ``pandas.read_parquet`` reads the file back as the
+    DataFrame :func:`build_dataframe` makes (index time_s, each column's dtype): the
+    description pyarrow writes for a DataFrame, written here without pandas."""
+    import pyarrow as pa
+    from importlib import metadata
+
+    def described(name: str, values: np.ndarray) -> dict:
+        dtype = str(values.dtype)
+        return {"name": name, "field_name": name, "pandas_type": PANDAS_TYPES.get(dtype, dtype),
+                "numpy_type": dtype, "metadata": None}
+
+    try:
+        pandas_version = metadata.version("pandas")
+    except metadata.PackageNotFoundError:
+        pandas_version = None
+    return json.dumps({
+        "index_columns": ["time_s"],
+        "column_indexes": [{"name": None, "field_name": None, "pandas_type": "unicode", "numpy_type": "object",
+                            "metadata": {"encoding": "UTF-8"}}],
+        "columns": [described(n, np.asarray(v)) for n, v in columns.items()] + [described("time_s", time_s)],
+        "attributes": {},
+        "creator": {"library": "pyarrow", "version": pa.__version__},
+        "pandas_version": pandas_version,
+    }).encode()
+
+
+def arrow_table(time_s: np.ndarray, columns: Mapping[str, np.ndarray], time_first: bool = False):
+    """The recorded arrays as a pyarrow Table: the columns, then time_s (as pyarrow
+    lays out a DataFrame with its index), or time_s first with ``time_first``."""
+    import pyarrow as pa
+
+    names = list(columns)
+    arrays = [_arrow_array(columns[n]) for n in names]
+    if time_first:
+        return pa.Table.from_arrays([_arrow_array(time_s)] + arrays, names=["time_s"] + names)
+    return pa.Table.from_arrays(arrays + [_arrow_array(time_s)], names=names + ["time_s"])
 
 
 def _write_parquet(path: Path, table) -> None:
@@ -142,33 +215,32 @@ def _write_parquet(path: Path, table) -> None:
     pq.write_table(table, path, use_byte_stream_split=floats, **PARQUET_OPTIONS)
 
 
-def _write_csv(path: Path, df: pd.DataFrame) -> None:
+def _write_csv(path: Path, time_s: np.ndarray, columns: Mapping[str, np.ndarray]) -> None:
     """CSV by pyarrow's writer, time first (each number the shortest text that reads
     back to the same double)."""
-    import pyarrow as pa
     import pyarrow.csv as pa_csv
 
-    pa_csv.write_csv(pa.Table.from_pandas(df.reset_index(), preserve_index=False), path)
+    pa_csv.write_csv(arrow_table(time_s, columns, time_first=True), path)
 
 
-def write_results(out_dir: str | Path, df: pd.DataFrame, summary: dict, units: dict[str, str] | None = None,
-                  csv: bool = False) -> list[Path]:
-    """Write the table (Parquet; CSV too with ``csv``), summary.json and, if
-    incomplete, a marker."""
-    import pyarrow as pa
-
+def write_results(out_dir: str | Path, time_s: np.ndarray, columns: Mapping[str, np.ndarray], summary: dict,
+                  units: dict[str, str] | None = None, csv: bool = False) -> list[Path]:
+    """Write the table of the recorded arrays (Parquet; CSV too with ``csv``),
+    summary.json and, if incomplete, a marker."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     complete = bool(summary.get("complete"))
     stem = "results" if complete else "results.INCOMPLETE"
     for stale in ("results.csv", "results.parquet", "results.INCOMPLETE.csv", "results.INCOMPLETE.parquet", "INCOMPLETE"):
         (out / stale).unlink(missing_ok=True)
-    table = pa.Table.from_pandas(df, preserve_index=True)
+    table = arrow_table(time_s, columns)
+    schema_metadata = {b"pandas": _pandas_metadata(time_s, columns)}
     if units:  # read back with pyarrow.parquet.read_schema(path).metadata[b"units"]
-        table = table.replace_schema_metadata({**table.schema.metadata, b"units": json.dumps(units).encode()})
+        schema_metadata[b"units"] = json.dumps(units).encode()
+    table = table.replace_schema_metadata(schema_metadata)
     files = [_atomic(out / f"{stem}.parquet", lambda p: _write_parquet(p, table))]
     if csv:
-        files.append(_atomic(out / f"{stem}.csv", lambda p: _write_csv(p, df)))
+        files.append(_atomic(out / f"{stem}.csv", lambda p: _write_csv(p, time_s, columns)))
     meta = dict(summary)
     if units:
         meta["units"] = units

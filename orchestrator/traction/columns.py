@@ -1,11 +1,14 @@
-"""Finding the traction system's components in a result table, and reading columns.
+"""Finding the traction system's components in the recorded columns, and reading them.
 
-Components are recognised by the variables they record (the interface contract,
-docs/design.md#interface-contract), not by their instance names."""
+The columns are a mapping of ``component.variable`` to a numpy array (what the
+master records; a DataFrame's columns read the same way). Components are recognised
+by the variables they record (the interface contract, docs/design.md#interface-contract),
+not by their instance names."""
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
-import pandas as pd
 
 #: variable names that identify a component's role
 ROLE_SIGNATURES = {
@@ -38,12 +41,12 @@ def first_of(found: dict[str, list[str]], role: str) -> str | None:
     return found[role][0] if found[role] else None
 
 
-def column(df: pd.DataFrame, inst: str | None, var: str) -> np.ndarray | None:
+def column(columns: Mapping[str, np.ndarray], inst: str | None, var: str) -> np.ndarray | None:
     """Column 'inst.var' as floats, or None when not recorded."""
     if inst is None:
         return None
     name = f"{inst}.{var}"
-    return df[name].to_numpy(dtype=float) if name in df.columns else None
+    return np.asarray(columns[name], dtype=float) if name in columns else None
 
 
 def change(y: np.ndarray | None) -> float | None:

@@ -2,16 +2,18 @@
 energy outputs, and what is left over (the balance residual)."""
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from .columns import change, column, first_of, integrate
 
 
-def energy_summary(df: pd.DataFrame, found: dict[str, list[str]], params: dict[str, float] | None = None) -> dict[str, Any]:
-    """Energy flows over the run and the balance residual, from the FMUs' energy outputs.
+def energy_summary(t: np.ndarray, columns: Mapping[str, np.ndarray], found: dict[str, list[str]],
+                   params: dict[str, float] | None = None) -> dict[str, Any]:
+    """Energy flows over the run and the balance residual, from the FMUs' energy outputs
+    (the recorded columns over the times t).
 
     The balance follows the energy from the line to where it ends (all in J):
 
@@ -35,13 +37,12 @@ def energy_summary(df: pd.DataFrame, found: dict[str, list[str]], params: dict[s
     decision 23), whose energy is part of the line energy. The residual is what is left over; relative to the net line energy.
     """
     params = params or {}
-    t = df.index.to_numpy()
     sup = first_of(found, "supply")
     veh = first_of(found, "vehicle")
     motors = found["motor"]
     def d(inst, *names):  # change over the run of the first of these columns present
         for var in names:
-            y = column(df, inst, var)
+            y = column(columns, inst, var)
             if y is not None:
                 return change(y)
         return None
@@ -84,7 +85,7 @@ def energy_summary(df: pd.DataFrame, found: dict[str, list[str]], params: dict[s
         "energy_gear_losses_J": d(veh, "e_gear"),
     }
     if out["energy_mechanical_brake_J"] is None:
-        f_brake, v = column(df, veh, "f_brake"), column(df, veh, "v")
+        f_brake, v = column(columns, veh, "f_brake"), column(columns, veh, "v")
         if f_brake is not None and v is not None:
             out["energy_mechanical_brake_J"] = integrate(t, f_brake * np.abs(v))
     loss_keys = ["energy_line_losses_J", "energy_brake_resistor_J", "energy_armature_losses_J",

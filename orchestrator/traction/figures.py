@@ -11,13 +11,15 @@ from __future__ import annotations
 import logging
 import math
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
-import pandas as pd
 
 from .columns import RAIL_CONDITIONS, roles
 from .drive_limits import ZONES, DriveParameters, motoring_limit, zone_boundaries
+
+if TYPE_CHECKING:  # the figures take a DataFrame; FIGURE_FILES is read without pandas (the report)
+    import pandas as pd
 
 log = logging.getLogger(__name__)
 

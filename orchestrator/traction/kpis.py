@@ -1,12 +1,13 @@
 """Summary KPIs of a traction run: distance, speeds, time to standstill, peak
 currents, DC-link voltage range, slip and adhesion statistics per rail condition,
-and the energy audit (:mod:`.energy`)."""
+and the energy audit (:mod:`.energy`), from the recorded arrays: the times ``t`` and
+the columns (``component.variable`` -> array)."""
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from .columns import RAIL_CONDITIONS, change, column, first_of, peak_abs, roles
 from .energy import energy_summary
@@ -21,15 +22,15 @@ def time_to_standstill(t: np.ndarray, v: np.ndarray, v_stop: float = 0.01) -> fl
     return float(t[i_top + below[0]]) if below.size else None
 
 
-def slip_statistics(df: pd.DataFrame, vehicle: str, controller: str | None) -> dict[str, dict]:
+def slip_statistics(t: np.ndarray, columns: Mapping[str, np.ndarray], vehicle: str,
+                    controller: str | None) -> dict[str, dict]:
     """Slip and adhesion statistics in each rail condition window."""
-    cond = column(df, vehicle, "rail_condition")
-    slip = column(df, vehicle, "slip")
-    mu = column(df, vehicle, "mu")
-    lam_opt = column(df, controller, "lambda_opt")
+    cond = column(columns, vehicle, "rail_condition")
+    slip = column(columns, vehicle, "slip")
+    mu = column(columns, vehicle, "mu")
+    lam_opt = column(columns, controller, "lambda_opt")
     if slip is None:
         return {}
-    t = df.index.to_numpy()
     if cond is None:
         cond = np.zeros_like(slip)
     out = {}
@@ -52,23 +53,23 @@ def slip_statistics(df: pd.DataFrame, vehicle: str, controller: str | None) -> d
     return out
 
 
-def traction_kpis(df: pd.DataFrame, params: dict[str, float] | None = None) -> dict[str, Any]:
-    """The railway numbers of summary.json, for whichever roles the table holds."""
-    found = roles(df.columns)
-    t = df.index.to_numpy()
+def traction_kpis(t: np.ndarray, columns: Mapping[str, np.ndarray],
+                  params: dict[str, float] | None = None) -> dict[str, Any]:
+    """The railway numbers of summary.json, for whichever roles the columns hold."""
+    found = roles(columns)
     veh, sup, ctl = first_of(found, "vehicle"), first_of(found, "supply"), first_of(found, "controller")
-    x, v = column(df, veh, "x"), column(df, veh, "v")
+    x, v = column(columns, veh, "x"), column(columns, veh, "v")
     s: dict[str, Any] = {
         "distance_m": change(x),
         "top_speed_m_s": float(np.max(v)) if v is not None and len(v) else None,
         "time_to_standstill_s": time_to_standstill(t, v) if v is not None else None,
     }
-    s.update(energy_summary(df, found, params))
-    s["peak_armature_current_A"] = max((peak_abs(column(df, m, "i_a")) or 0.0 for m in found["motor"]), default=None)
-    s["peak_armature_current_A_per_group"] = {m: peak_abs(column(df, m, "i_a")) for m in found["motor"]}
-    s["peak_line_current_A"] = peak_abs(column(df, sup, "i_line"))
-    vdc = column(df, sup, "v_dc")
+    s.update(energy_summary(t, columns, found, params))
+    s["peak_armature_current_A"] = max((peak_abs(column(columns, m, "i_a")) or 0.0 for m in found["motor"]), default=None)
+    s["peak_armature_current_A_per_group"] = {m: peak_abs(column(columns, m, "i_a")) for m in found["motor"]}
+    s["peak_line_current_A"] = peak_abs(column(columns, sup, "i_line"))
+    vdc = column(columns, sup, "v_dc")
     s["min_v_dc_V"] = float(np.min(vdc)) if vdc is not None and len(vdc) else None
     s["max_v_dc_V"] = float(np.max(vdc)) if vdc is not None and len(vdc) else None
-    s["slip_by_rail_condition"] = slip_statistics(df, veh, ctl) if veh else {}
+    s["slip_by_rail_condition"] = slip_statistics(t, columns, veh, ctl) if veh else {}
     return s

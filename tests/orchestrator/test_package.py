@@ -111,6 +111,29 @@ def test_listing_and_validating_import_no_table_plot_or_cluster_library(argv):
     assert r.stdout.strip().endswith("[]"), f"{argv}: imported {r.stdout.strip()}"
 
 
+#: what a command-line run without figures must do without: it writes its table with
+#: pyarrow and its report with jinja2, and needs no DataFrame, plot or cluster
+RUN_WITHOUT = ("pandas", "matplotlib", "dask", "distributed")
+
+
+def test_a_run_without_figures_imports_no_table_plot_or_cluster_library(tmp_path):
+    """``run paper1 --no-plots`` in a fresh interpreter writes its whole folder
+    (Parquet table, summary, run.json, report) and afterwards none of pandas,
+    matplotlib or dask is imported; a DataFrame is built only when the Python API
+    asks for ``Result.data``."""
+    out = tmp_path / "run"
+    code = ("import sys\n"
+            "from orchestrator.cli import main\n"
+            f"code = main(['run', 'paper1', '--stop', '2', '--no-plots', '-q', '--out', {str(out)!r}])\n"
+            f"print(code, [m for m in {RUN_WITHOUT!r} if m in sys.modules])\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=REPO, env=env)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split()[0] == "0", r.stdout + r.stderr
+    assert r.stdout.strip().endswith("[]"), f"run --no-plots imported {r.stdout.strip()}"
+    assert {"results.parquet", "summary.json", "run.json", "report.html"} <= {p.name for p in out.iterdir()}
+
+
 def test_the_package_names_are_there_when_used():
     """``import orchestrator`` defers its names; each is the object of its module."""
     from orchestrator import api, errors, fmus, results, studies

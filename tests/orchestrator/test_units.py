@@ -11,7 +11,7 @@ import pytest
 
 from orchestrator.signals import table_function
 from orchestrator.traction.figures import BURCKHARDT_TABLE1, burckhardt_mu, optimal_slip
-from orchestrator.results import write_results
+from orchestrator.results import build_dataframe, write_results
 from orchestrator.traction.columns import integrate
 from orchestrator.traction.kpis import slip_statistics, time_to_standstill
 from orchestrator.scenario import (DEFAULT_RECORDING_INTERVAL_S, ScenarioError, builtin_scenarios, check_schema,
@@ -199,9 +199,9 @@ def test_slip_statistics_per_condition():
     t = np.arange(0.0, 30.0, 0.5)
     cond = np.where(t < 10, 0, np.where(t < 20, 1, 2))
     slip = 0.1 * (cond + 1)
-    df = pd.DataFrame({"veh.slip": slip, "veh.mu": 0.2 - 0.05 * cond, "veh.rail_condition": cond,
-                       "ctl.lambda_opt": 1.18 + 0 * t}, index=pd.Index(t, name="time_s"))
-    s = slip_statistics(df, "veh", "ctl")
+    columns = {"veh.slip": slip, "veh.mu": 0.2 - 0.05 * cond, "veh.rail_condition": cond,
+               "ctl.lambda_opt": 1.18 + 0 * t}
+    s = slip_statistics(t, columns, "veh", "ctl")
     assert list(s) == ["dry", "wet", "low"]
     assert s["wet"]["slip_mean"] == pytest.approx(0.2)
     assert s["low"]["mu_end"] == pytest.approx(0.1)
@@ -209,11 +209,15 @@ def test_slip_statistics_per_condition():
     assert s["dry"]["lambda_opt"] == pytest.approx(1.18)
 
 
+#: a two-row table: the times and one column
+TWO_ROWS = (np.array([0.0, 0.1]), {"a.x": np.array([1.0, 2.0])})
+
+
 def test_incomplete_results_are_marked(tmp_path):
-    df = pd.DataFrame({"a.x": [1.0, 2.0]}, index=pd.Index([0.0, 0.1], name="time_s"))
-    write_results(tmp_path, df, {"complete": True}, csv=True)
+    write_results(tmp_path, *TWO_ROWS, {"complete": True}, csv=True)
     assert (tmp_path / "results.csv").is_file() and (tmp_path / "results.parquet").is_file()
-    files = write_results(tmp_path, df, {"complete": False, "error": "vehicle: v at t = 0.1 s: value is nan"}, csv=True)
+    files = write_results(tmp_path, *TWO_ROWS, {"complete": False, "error": "vehicle: v at t = 0.1 s: value is nan"},
+                          csv=True)
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["INCOMPLETE", "results.INCOMPLETE.csv", "results.INCOMPLETE.parquet", "summary.json"]
     assert json.loads((tmp_path / "summary.json").read_text())["complete"] is False
@@ -222,33 +226,45 @@ def test_incomplete_results_are_marked(tmp_path):
 
 
 def test_the_csv_is_written_only_when_asked(tmp_path):
-    df = pd.DataFrame({"a.x": [1.0, 2.0]}, index=pd.Index([0.0, 0.1], name="time_s"))
-    files = write_results(tmp_path, df, {"complete": True})
+    files = write_results(tmp_path, *TWO_ROWS, {"complete": True})
     assert sorted(p.name for p in files) == ["results.parquet", "summary.json"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results.parquet", "summary.json"]
 
 
 def test_parquet_and_csv_read_back_to_the_same_table(tmp_path):
-    """Every double, boolean and integer as written, time first in the CSV, the
-    Parquet file indexed by time_s; a NaN stays a NaN (an empty CSV field)."""
+    """Every double, boolean and integer as written (int32 as the master records the
+    FMUs' integers and booleans), time first in the CSV, the Parquet file read back by
+    pandas as the Result's DataFrame (indexed by time_s, each dtype kept, written by
+    pyarrow as it writes that DataFrame); a NaN stays a NaN (a null, an empty CSV field)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
     rng = np.random.default_rng(7)
     t = np.arange(50) * 0.02
-    df = pd.DataFrame({"a.x": rng.normal(size=50) * 10.0 ** rng.integers(-300, 300, size=50),
-                       "a.y": np.cumsum(rng.normal(size=50)), "b.on": np.arange(50) % 3 == 0,
-                       "b.n": np.arange(50, dtype=np.int64) - 25},
-                      index=pd.Index(t, name="time_s"))
-    df.iloc[3, 1] = np.nan
-    write_results(tmp_path, df, {"complete": True}, csv=True)
+    recorded = np.column_stack([np.cumsum(rng.normal(size=50)), np.arange(50) % 7])  # a column is a strided view
+    columns = {"a.x": rng.normal(size=50) * 10.0 ** rng.integers(-300, 300, size=50), "a.y": recorded[:, 0],
+               "b.on": np.arange(50) % 3 == 0, "b.n": np.arange(50, dtype=np.int64) - 25,
+               "b.k": (np.arange(50) % 5).astype(np.int32)}
+    recorded[3, 0] = np.nan
+    write_results(tmp_path, t, columns, {"complete": True}, csv=True)
+    df = build_dataframe(t, columns)
+    assert np.isnan(df["a.y"].iloc[3]) and df["b.k"].dtype == np.int32
     parquet = pd.read_parquet(tmp_path / "results.parquet")
     pd.testing.assert_frame_equal(parquet, df, check_exact=True)
-    assert (tmp_path / "results.csv").read_text().splitlines()[0].replace('"', "") == "time_s,a.x,a.y,b.on,b.n"
-    csv = pd.read_csv(tmp_path / "results.csv", index_col="time_s")
+    written = pq.read_table(tmp_path / "results.parquet")
+    as_pyarrow_writes_it = pa.Table.from_pandas(df, preserve_index=True)
+    assert written.schema.remove_metadata() == as_pyarrow_writes_it.schema.remove_metadata()
+    assert written.column("a.y").null_count == 1
+    assert written.replace_schema_metadata(None).equals(as_pyarrow_writes_it.replace_schema_metadata(None))
+    assert (tmp_path / "results.csv").read_text().splitlines()[0].replace('"', "") == "time_s,a.x,a.y,b.on,b.n,b.k"
+    assert (tmp_path / "results.csv").read_text().splitlines()[4].split(",")[2] == ""  # the NaN of a.y at row 3
+    csv = pd.read_csv(tmp_path / "results.csv", index_col="time_s", dtype={"b.k": np.int32})
     pd.testing.assert_frame_equal(csv, df, check_exact=True)
 
 
 def test_summary_json_has_no_nan(tmp_path):
-    df = pd.DataFrame({"a.x": [1.0]}, index=pd.Index([0.0], name="time_s"))
-    write_results(tmp_path, df, {"complete": True, "value": float("nan"), "nested": {"v": np.float64(np.inf)}})
+    write_results(tmp_path, np.array([0.0]), {"a.x": np.array([1.0])},
+                  {"complete": True, "value": float("nan"), "nested": {"v": np.float64(np.inf)}})
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["value"] is None and s["nested"]["v"] is None
 
