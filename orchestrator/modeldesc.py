@@ -126,10 +126,23 @@ def feedthrough(md: ModelDescription) -> dict[str, set[str]]:
     return out
 
 
+def binary_folder(md: ModelDescription) -> str:
+    """The archive folder of the shared libraries for this platform (FMI 2.0: linux64,
+    FMI 3.0: x86_64-linux)."""
+    return f"binaries/{fmpy.platform_tuple if md.fmiMajorVersion == 3 else fmpy.platform}/"
+
+
 def binary_member(md: ModelDescription, model_identifier: str) -> str:
     """The archive member holding the shared library for this platform."""
-    folder = fmpy.platform_tuple if md.fmiMajorVersion == 3 else fmpy.platform
-    return f"binaries/{folder}/{model_identifier}{fmpy.sharedLibraryExtension}"
+    return f"{binary_folder(md)}{model_identifier}{fmpy.sharedLibraryExtension}"
+
+
+def needed_to_load(md: ModelDescription):
+    """Which archive members an instance needs on disk (a filter for fmpy.extract): the
+    model description, the resources and this platform's binaries; not the sources,
+    the documentation or other platforms' binaries (unpacking those cost most of the time)."""
+    folder = binary_folder(md)
+    return lambda name: name == "modelDescription.xml" or name.startswith(("resources/", folder))
 
 
 def has_binary(fmu_path: Path, md: ModelDescription, model_identifier: str) -> bool:

@@ -46,6 +46,7 @@ import numpy as np
 from ..components import Component
 from ..errors import FMULoadError
 from ..exchange import ComponentLayout
+from ..modeldesc import needed_to_load
 from .blocks import FmiCalls
 from .fmi2_cs import Fmi2CoSimulation
 from .fmi2_me import Fmi2ModelExchange
@@ -92,8 +93,8 @@ def adapter_class(component: Component):
 
 
 class FmuFactory:
-    """Opens real FMUs: unpacks each FMU file once, routes FMU logging to Python
-    logging for the run, and removes the unpacked folders on :meth:`close`."""
+    """Opens real FMUs: unpacks each FMU file once (what loading it needs), routes FMU
+    logging to Python logging for the run, and removes the unpacked folders on :meth:`close`."""
 
     def __init__(self, logging_on: bool = False, start_s: float = 0.0):
         self.logging_on = logging_on
@@ -107,7 +108,7 @@ class FmuFactory:
         key = str(component.spec.fmu_path)
         if key not in self._unzip_dirs:
             try:
-                self._unzip_dirs[key] = fmpy.extract(key)
+                self._unzip_dirs[key] = fmpy.extract(key, include=needed_to_load(component.md))
             except Exception as e:  # zipfile and OS errors: the archive cannot be unpacked
                 raise FMULoadError(component.name, "unpacking the FMU", self.start_s, f"{key}: {e}") from e
         try:

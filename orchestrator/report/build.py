@@ -14,10 +14,10 @@ import math
 import struct
 from dataclasses import dataclass
 from pathlib import Path
+from html import escape as html_escape
 from typing import Any
-from xml.sax.saxutils import escape
 
-from jinja2 import Environment, FileSystemLoader, select_autoescape
+from jinja2 import Environment, FileSystemBytecodeCache, FileSystemLoader, select_autoescape
 
 from ..listing import format_number
 from ..traction.figures import FIGURE_FILES
@@ -262,6 +262,12 @@ def _chart_ticks(lo: float, hi: float) -> list[float]:
     return [round(k * step, 12) for k in range(first, last + 1)]
 
 
+def svg_text(text: str) -> str:
+    """Text as SVG character data: &, < and > escaped (html.escape, not
+    xml.sax.saxutils, whose import brings urllib.request and http.client along)."""
+    return html_escape(text, quote=False)
+
+
 def energy_chart(summary: dict) -> Figure | None:
     """Horizontal bars of the energy terms (MJ): the sources, and where it went.
     Drawn as SVG here (a few rectangles and labels), so a run without figures does
@@ -292,8 +298,8 @@ def energy_chart(summary: dict) -> Figure | None:
         x0, x1 = sorted((x(0.0), x(value)))
         colour = "#2a6f97" if value >= 0 else "#c0392b"
         parts.append(f'<rect x="{x0:.1f}" y="{y + 6}" width="{max(x1 - x0, 0.5):.1f}" height="{row_px - 12}" '
-                     f'fill="{colour}"><title>{escape(label)}: {value:.4g} MJ</title></rect>')
-        parts.append(f'<text x="{left - 8}" y="{y + row_px / 2 + 4:.1f}" text-anchor="end">{escape(label)}</text>')
+                     f'fill="{colour}"><title>{svg_text(label)}: {value:.4g} MJ</title></rect>')
+        parts.append(f'<text x="{left - 8}" y="{y + row_px / 2 + 4:.1f}" text-anchor="end">{svg_text(label)}</text>')
     parts.append(f'<line x1="{x(0.0):.1f}" y1="{top}" x2="{x(0.0):.1f}" y2="{axis_y}" stroke="black"/>')
     parts.append(f'<line x1="{left}" y1="{axis_y}" x2="{width - right}" y2="{axis_y}" stroke="black"/>')
     parts.append(f'<text x="{left + plot_w / 2:.1f}" y="{height - 12}" text-anchor="middle">'
@@ -376,11 +382,33 @@ def with_unit_text(value: Any, unit: str | None) -> str:
     return f"{text} {unit}" if unit and unit != "1" else text
 
 
+class CompiledTemplates(FileSystemBytecodeCache):
+    """jinja2's cache of compiled templates in the user's own temporary folder
+    (``_jinja2-cache-UID``, mode 0700, checked by jinja2): compiling the report's
+    template costs about 30 ms, a third of writing a run's folder. A template whose
+    source changed is compiled again (the cache is keyed by its source's checksum).
+    A cache that cannot be written is skipped: the report does not depend on it."""
+
+    def dump_bytecode(self, bucket) -> None:
+        try:
+            super().dump_bytecode(bucket)
+        except OSError:
+            pass
+
+
+def compiled_templates() -> CompiledTemplates | None:
+    """The cache of compiled templates, or None without a safe folder for it."""
+    try:
+        return CompiledTemplates()
+    except (OSError, RuntimeError):  # jinja2 raises RuntimeError for a folder another user owns
+        return None
+
+
 def template_environment() -> Environment:
     """The templates of the reports (a run's and a study's), with their shared style
     sheet (``style.css``) and the ``number`` filter (:func:`format_number`)."""
     environment = Environment(loader=FileSystemLoader(str(TEMPLATES)), autoescape=select_autoescape(["html", "j2"]),
-                              trim_blocks=True, lstrip_blocks=True)
+                              trim_blocks=True, lstrip_blocks=True, bytecode_cache=compiled_templates())
     environment.filters["number"] = format_number
     return environment
 

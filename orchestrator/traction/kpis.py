@@ -34,7 +34,8 @@ def slip_statistics(t: np.ndarray, columns: Mapping[str, np.ndarray], vehicle: s
     if cond is None:
         cond = np.zeros_like(slip)
     out = {}
-    for code in sorted(set(int(c) for c in np.unique(cond))):
+    # the codes from a set of the values: np.unique imports numpy.ma on its first call
+    for code in sorted({int(c) for c in set(cond.tolist())}):
         mask = cond == code
         idx = np.flatnonzero(mask)
         s = {
