@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -244,9 +245,17 @@ def _setup_logging(verbose: int, quiet: bool) -> None:
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
 
 
+#: the command line does no linear algebra (the stepping is the FMUs' and the kernel's
+#: own C code): one OpenBLAS thread, not the pool numpy starts on import, which costs
+#: about 50 ms of CPU time per process on two cores. An explicit setting is kept.
+BLAS_THREADS = {"OPENBLAS_NUM_THREADS": "1"}
+
+
 def main(argv: list[str] | None = None) -> int:
     from .errors import ScenarioError
 
+    for name, value in BLAS_THREADS.items():  # before numpy is first imported (by fmpy)
+        os.environ.setdefault(name, value)
     args = build_parser().parse_args(argv)
     _setup_logging(args.verbose, getattr(args, "quiet", False))
     try:

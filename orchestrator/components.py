@@ -60,8 +60,8 @@ class SignalFeed:
 
 
 
-def read_component(spec: ComponentSpec, file: Path) -> Component:
-    """Model description of one component, checked to be drivable by this master."""
+def read_model(spec: ComponentSpec, file: Path) -> ModelDescription:
+    """The model description of a component's FMU file, checked to be FMI 2.0 or 3.0."""
     jp = f"$.components.{spec.name}.fmu"
     try:
         version = fmi_version(spec.fmu_path)
@@ -70,9 +70,21 @@ def read_component(spec: ComponentSpec, file: Path) -> Component:
     if not (version.startswith("2.") or version.startswith("3.")):
         raise ScenarioError(file, jp, f"{spec.fmu_path.name} is FMI {version}; the master drives FMI 2.0 and 3.0 FMUs only")
     try:
-        md = read_model_description(str(spec.fmu_path), validate=False)
+        return read_model_description(str(spec.fmu_path), validate=False)
     except Exception as e:  # fmpy raises plain Exceptions for broken descriptions
         raise ScenarioError(file, jp, f"{spec.fmu_path} is not a readable FMU: {e}") from None
+
+
+def read_component(spec: ComponentSpec, file: Path, models: dict[str, ModelDescription] | None = None) -> Component:
+    """Model description of one component, checked to be drivable by this master.
+    ``models``: the descriptions read so far, by FMU file, so that components of one
+    FMU (the motor groups) read it once; the description is not changed by anyone."""
+    jp = f"$.components.{spec.name}.fmu"
+    models = {} if models is None else models
+    key = str(spec.fmu_path)
+    if key not in models:
+        models[key] = read_model(spec, file)
+    md = models[key]
     wanted = spec.interface
     offers = [i for i, x in (("cs", md.coSimulation), ("me", md.modelExchange)) if x is not None]
     if wanted == "co-simulation":

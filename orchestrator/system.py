@@ -53,7 +53,8 @@ class System:
 def build_system(sc: Scenario) -> System:
     """Read the FMUs and check the scenario against them (no FMU is instantiated)."""
     file = sc.path
-    components = {name: read_component(spec, file) for name, spec in sc.components.items()}
+    models: dict = {}  # each FMU file's description, read once
+    components = {name: read_component(spec, file, models) for name, spec in sc.components.items()}
     for comp in components.values():
         collect_settings(comp, file)
     connections, signals, unconnected = checked_feeds(sc, components)

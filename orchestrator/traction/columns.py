@@ -58,6 +58,15 @@ def peak_abs(y: np.ndarray | None) -> float | None:
     return None if y is None or len(y) == 0 else float(np.max(np.abs(y)))
 
 
+def median(y: np.ndarray) -> float:
+    """np.median of a non-empty array without NaN, the same number (the middle sorted
+    value, or the mean of the two middle ones), without np.median's first call
+    importing numpy.ma."""
+    ordered = np.sort(y)
+    middle = len(ordered) // 2
+    return float(ordered[middle]) if len(ordered) % 2 else float((ordered[middle - 1] + ordered[middle]) / 2.0)
+
+
 def integrate(t: np.ndarray, y: np.ndarray) -> float:
     """Trapezoidal integral of y over t."""
     if len(t) < 2:

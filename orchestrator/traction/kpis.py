@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .columns import RAIL_CONDITIONS, change, column, first_of, peak_abs, roles
+from .columns import RAIL_CONDITIONS, change, column, first_of, median, peak_abs, roles
 from .energy import energy_summary
 
 
@@ -49,7 +49,7 @@ def slip_statistics(t: np.ndarray, columns: Mapping[str, np.ndarray], vehicle: s
             s["mu_max_abs"] = float(np.max(np.abs(mu[mask])))
             s["mu_end"] = float(mu[idx[-1]])
         if lam_opt is not None:
-            s["lambda_opt"] = float(np.median(lam_opt[mask]))
+            s["lambda_opt"] = median(lam_opt[mask])
         out[RAIL_CONDITIONS.get(code, str(code))] = s
     return out
 

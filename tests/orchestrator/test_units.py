@@ -12,7 +12,7 @@ import pytest
 from orchestrator.signals import table_function
 from orchestrator.traction.figures import BURCKHARDT_TABLE1, burckhardt_mu, optimal_slip
 from orchestrator.results import build_dataframe, write_results
-from orchestrator.traction.columns import integrate
+from orchestrator.traction.columns import integrate, median
 from orchestrator.traction.kpis import slip_statistics, time_to_standstill
 from orchestrator.scenario import (DEFAULT_RECORDING_INTERVAL_S, ScenarioError, builtin_scenarios, check_schema,
                                    load_schema, parse_connection, parse_override, read_json, recording_decimation)
@@ -185,6 +185,15 @@ def test_order_traction_system_shape():
 def test_trapezoid_integral_exact_for_linear():
     t = np.linspace(0.0, 2.0, 11)
     assert integrate(t, 3.0 * t) == pytest.approx(6.0)
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 10, 3001])
+def test_median_is_numpys(n):
+    """The summary's median (lambda_opt per rail condition) is np.median's number, for
+    odd and even lengths, bit for bit."""
+    y = np.random.default_rng(n).normal(size=n) * 1e3
+    assert median(y) == float(np.median(y))
+    assert median(np.full(n, 1.18)) == 1.18
 
 
 def test_time_to_standstill():
