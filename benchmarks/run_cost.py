@@ -17,10 +17,16 @@ Each figure is measured in a fresh process of the command line, as a user runs i
 
 The smallest of N repetitions is printed (the machine is shared; a repetition is
 only ever slowed down by the others), with the load average. Not a test.
+
+The package is measured as an installed one runs: its modules' bytecode is compiled
+first (``compileall``, into their ``__pycache__`` folders, as ``pip install`` does).
+With ``PYTHONDONTWRITEBYTECODE`` set and no bytecode, every process would compile
+the package's modules again (about 0.1 s); ``--as-source`` measures that case.
 """
 from __future__ import annotations
 
 import argparse
+import compileall
 import json
 import os
 import resource
@@ -70,8 +76,15 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--skip-long", action="store_true", help=f"leave out the {LONG_STOP_S:g} s run")
+    ap.add_argument("--as-source", action="store_true",
+                    help="do not compile the package's bytecode first (with PYTHONDONTWRITEBYTECODE set, "
+                         "every process compiles it)")
     args = ap.parse_args()
-    print(f"load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} cores")
+    if not args.as_source and not compileall.compile_dir(ROOT / "orchestrator", quiet=1):
+        print("warning: some modules did not compile", file=sys.stderr)
+    bytecode = "from its source" if args.as_source else "compiled first"
+    print(f"load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} cores; "
+          f"package bytecode {bytecode} (PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', '')})")
     rows = []
     ok = True
     with tempfile.TemporaryDirectory(prefix="run-cost-") as tmp:

@@ -2,6 +2,7 @@
 FMUs also build with plain CMake from fmu_build/."""
 from __future__ import annotations
 
+import ast
 import os
 import shutil
 import subprocess
@@ -91,6 +92,25 @@ def test_plain_cmake_build_gives_the_same_interface(tmp_path):
 
 #: what the commands that do not run or draw must start without (each takes 0.1-0.5 s to import)
 HEAVY_MODULES = ("pandas", "matplotlib", "dask", "distributed", "jinja2", "pyarrow")
+#: what a command-line run without figures must do without: it writes its table with
+#: pyarrow and its report with jinja2, and needs no DataFrame, plot or cluster
+RUN_WITHOUT = ("pandas", "matplotlib", "dask", "distributed")
+
+
+def imported_by_command(argv: list[str], modules: tuple[str, ...]) -> list[str]:
+    """Run ``main(argv)`` in a fresh interpreter (its output discarded); asserts that
+    it succeeded and returns which of ``modules`` it imported."""
+    code = ("import sys, contextlib, io\n"
+            "from orchestrator.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            f"    code = main({argv!r})\n"
+            f"print(code, [m for m in {modules!r} if m in sys.modules])\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=REPO, env=env)
+    assert r.returncode == 0, r.stderr
+    exit_code, _, imported = r.stdout.strip().partition(" ")
+    assert exit_code == "0", r.stdout + r.stderr
+    return ast.literal_eval(imported)  # the printed list of names
 
 
 @pytest.mark.parametrize("argv", [["list", "--brief"], ["list", "paper1"], ["validate", "paper2"], ["fmus"]])
@@ -99,21 +119,7 @@ def test_listing_and_validating_import_no_table_plot_or_cluster_library(argv):
     and afterwards none of pandas, matplotlib, dask, jinja2 or pyarrow is imported
     (they are imported where a run writes its table, figures and report, or where a
     study starts its cluster)."""
-    code = ("import sys, contextlib, io\n"
-            "from orchestrator.cli import main\n"
-            "with contextlib.redirect_stdout(io.StringIO()):\n"
-            f"    code = main({argv!r})\n"
-            f"print(code, [m for m in {HEAVY_MODULES!r} if m in sys.modules])\n")
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=REPO, env=env)
-    assert r.returncode == 0, r.stderr
-    assert r.stdout.split()[0] == "0", r.stdout + r.stderr
-    assert r.stdout.strip().endswith("[]"), f"{argv}: imported {r.stdout.strip()}"
-
-
-#: what a command-line run without figures must do without: it writes its table with
-#: pyarrow and its report with jinja2, and needs no DataFrame, plot or cluster
-RUN_WITHOUT = ("pandas", "matplotlib", "dask", "distributed")
+    assert imported_by_command(argv, HEAVY_MODULES) == [], argv
 
 
 def test_a_run_without_figures_imports_no_table_plot_or_cluster_library(tmp_path):
@@ -122,15 +128,8 @@ def test_a_run_without_figures_imports_no_table_plot_or_cluster_library(tmp_path
     matplotlib or dask is imported; a DataFrame is built only when the Python API
     asks for ``Result.data``."""
     out = tmp_path / "run"
-    code = ("import sys\n"
-            "from orchestrator.cli import main\n"
-            f"code = main(['run', 'paper1', '--stop', '2', '--no-plots', '-q', '--out', {str(out)!r}])\n"
-            f"print(code, [m for m in {RUN_WITHOUT!r} if m in sys.modules])\n")
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=REPO, env=env)
-    assert r.returncode == 0, r.stderr
-    assert r.stdout.split()[0] == "0", r.stdout + r.stderr
-    assert r.stdout.strip().endswith("[]"), f"run --no-plots imported {r.stdout.strip()}"
+    argv = ["run", "paper1", "--stop", "2", "--no-plots", "-q", "--out", str(out)]
+    assert imported_by_command(argv, RUN_WITHOUT) == []
     assert {"results.parquet", "summary.json", "run.json", "report.html"} <= {p.name for p in out.iterdir()}
 
 
