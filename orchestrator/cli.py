@@ -24,6 +24,7 @@ does a study, into its folder. ``report DIR`` rebuilds either from the folder's 
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import logging
 import os
@@ -249,6 +250,11 @@ def _setup_logging(verbose: int, quiet: bool) -> None:
 #: own C code): one OpenBLAS thread, not the pool numpy starts on import, which costs
 #: about 50 ms of CPU time per process on two cores. An explicit setting is kept.
 BLAS_THREADS = {"OPENBLAS_NUM_THREADS": "1"}
+#: objects allocated between two collections of the youngest generation of the cyclic
+#: garbage collector (Python's default: 700). A command allocates mostly what lives
+#: until it exits (modules, classes, functions, model descriptions): with the default a
+#: run collects about 125 times, 50 ms of CPU time, to free almost nothing.
+GC_YOUNGEST_THRESHOLD = 50_000
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -256,9 +262,11 @@ def main(argv: list[str] | None = None) -> int:
 
     for name, value in BLAS_THREADS.items():  # before numpy is first imported (by fmpy)
         os.environ.setdefault(name, value)
-    args = build_parser().parse_args(argv)
-    _setup_logging(args.verbose, getattr(args, "quiet", False))
+    thresholds = gc.get_threshold()
+    gc.set_threshold(max(GC_YOUNGEST_THRESHOLD, thresholds[0]), *thresholds[1:])
     try:
+        args = build_parser().parse_args(argv)
+        _setup_logging(args.verbose, getattr(args, "quiet", False))
         return args.func(args)
     except ScenarioError as e:
         print(f"error: {e}", file=sys.stderr)
@@ -266,3 +274,5 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    finally:
+        gc.set_threshold(*thresholds)  # main() called from Python leaves its collector as it was

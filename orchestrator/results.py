@@ -145,9 +145,6 @@ def _atomic(path: Path, write) -> Path:
 #: makes the file smaller (paper1's 270 s: 7.5 MB instead of 13 MB) and writes faster
 #: than dictionary encoding.
 PARQUET_OPTIONS = {"compression": "zstd", "use_dictionary": False}
-#: the pandas type name (pyarrow's ``pandas_type``) of each numpy dtype the master records
-PANDAS_TYPES = {"float64": "float64", "float32": "float32", "int64": "int64", "int32": "int32",
-                "int16": "int16", "int8": "int8", "uint8": "uint8", "bool": "bool"}
 
 
 def _arrow_array(values: np.ndarray):
@@ -176,9 +173,8 @@ def _pandas_metadata(time_s: np.ndarray, columns: Mapping[str, np.ndarray]) -> b
     from importlib import metadata
 
     def described(name: str, values: np.ndarray) -> dict:
-        dtype = str(values.dtype)
-        return {"name": name, "field_name": name, "pandas_type": PANDAS_TYPES.get(dtype, dtype),
-                "numpy_type": dtype, "metadata": None}
+        dtype = str(values.dtype)  # for numbers and booleans pandas' type name is numpy's
+        return {"name": name, "field_name": name, "pandas_type": dtype, "numpy_type": dtype, "metadata": None}
 
     try:
         pandas_version = metadata.version("pandas")
