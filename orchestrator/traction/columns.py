@@ -1,11 +1,14 @@
-"""Finding the traction system's components in a result table, and reading columns.
+"""Finding the traction system's components in the recorded columns, and reading them.
 
-Components are recognised by the variables they record (the interface contract,
-docs/design.md#interface-contract), not by their instance names."""
+The columns are a mapping of ``component.variable`` to a numpy array (what the
+master records; a DataFrame's columns read the same way). Components are recognised
+by the variables they record (the interface contract, docs/design.md#interface-contract),
+not by their instance names."""
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
-import pandas as pd
 
 #: variable names that identify a component's role
 ROLE_SIGNATURES = {
@@ -38,12 +41,12 @@ def first_of(found: dict[str, list[str]], role: str) -> str | None:
     return found[role][0] if found[role] else None
 
 
-def column(df: pd.DataFrame, inst: str | None, var: str) -> np.ndarray | None:
+def column(columns: Mapping[str, np.ndarray], inst: str | None, var: str) -> np.ndarray | None:
     """Column 'inst.var' as floats, or None when not recorded."""
     if inst is None:
         return None
     name = f"{inst}.{var}"
-    return df[name].to_numpy(dtype=float) if name in df.columns else None
+    return np.asarray(columns[name], dtype=float) if name in columns else None
 
 
 def change(y: np.ndarray | None) -> float | None:
@@ -53,6 +56,15 @@ def change(y: np.ndarray | None) -> float | None:
 
 def peak_abs(y: np.ndarray | None) -> float | None:
     return None if y is None or len(y) == 0 else float(np.max(np.abs(y)))
+
+
+def median(y: np.ndarray) -> float:
+    """np.median of a non-empty array without NaN, the same number (the middle sorted
+    value, or the mean of the two middle ones), without np.median's first call
+    importing numpy.ma."""
+    ordered = np.sort(y)
+    middle = len(ordered) // 2
+    return float(ordered[middle]) if len(ordered) % 2 else float((ordered[middle - 1] + ordered[middle]) / 2.0)
 
 
 def integrate(t: np.ndarray, y: np.ndarray) -> float:
