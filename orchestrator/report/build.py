@@ -17,7 +17,7 @@ from pathlib import Path
 from html import escape as html_escape
 from typing import Any
 
-from jinja2 import Environment, FileSystemBytecodeCache, FileSystemLoader, select_autoescape
+from jinja2 import Environment, FileSystemLoader, select_autoescape
 
 from ..listing import format_number
 from ..traction.figures import FIGURE_FILES
@@ -382,33 +382,11 @@ def with_unit_text(value: Any, unit: str | None) -> str:
     return f"{text} {unit}" if unit and unit != "1" else text
 
 
-class CompiledTemplates(FileSystemBytecodeCache):
-    """jinja2's cache of compiled templates in the user's own temporary folder
-    (``_jinja2-cache-UID``, mode 0700, checked by jinja2): compiling the report's
-    template costs about 30 ms, a third of writing a run's folder. A template whose
-    source changed is compiled again (the cache is keyed by its source's checksum).
-    A cache that cannot be written is skipped: the report does not depend on it."""
-
-    def dump_bytecode(self, bucket) -> None:
-        try:
-            super().dump_bytecode(bucket)
-        except OSError:
-            pass
-
-
-def compiled_templates() -> CompiledTemplates | None:
-    """The cache of compiled templates, or None without a safe folder for it."""
-    try:
-        return CompiledTemplates()
-    except (OSError, RuntimeError):  # jinja2 raises RuntimeError for a folder another user owns
-        return None
-
-
 def template_environment() -> Environment:
     """The templates of the reports (a run's and a study's), with their shared style
     sheet (``style.css``) and the ``number`` filter (:func:`format_number`)."""
     environment = Environment(loader=FileSystemLoader(str(TEMPLATES)), autoescape=select_autoescape(["html", "j2"]),
-                              trim_blocks=True, lstrip_blocks=True, bytecode_cache=compiled_templates())
+                              trim_blocks=True, lstrip_blocks=True)
     environment.filters["number"] = format_number
     return environment
 

@@ -218,39 +218,6 @@ def test_report_rebuilds_from_the_folder(paper2_run, tmp_path, capsys):
     assert "no-manifest" in page.ids and page.rows["summary"] == original.rows["summary"]
 
 
-def test_the_report_is_the_same_with_compiled_templates_or_without_a_place_for_them(paper2_run, tmp_path,
-                                                                                    monkeypatch):
-    """The compiled templates are kept between runs in the user's temporary folder;
-    built from that cache the page is the one built from the template's source, and
-    where no cache folder can be made (the temporary folder is a file here) the
-    report is built all the same."""
-    import tempfile
-
-    from orchestrator.report import build_report
-
-    folders = {}
-    for case in ("compiles", "from the cache", "no cache folder"):
-        folder = folders[case] = tmp_path / case.replace(" ", "_")
-        folder.mkdir()
-        for path in paper2_run.out_dir.iterdir():
-            if path.name != "report.html":
-                (folder / path.name).write_bytes(path.read_bytes())
-    cache_home = tmp_path / "tmp"
-    cache_home.mkdir()
-    monkeypatch.setattr(tempfile, "tempdir", str(cache_home))
-    build_report(folders["compiles"])
-    cached = list(cache_home.glob("_jinja2-cache-*/*.cache"))
-    assert cached, "no compiled template was kept"
-    build_report(folders["from the cache"])
-    not_a_folder = tmp_path / "a-file"
-    not_a_folder.write_text("")
-    monkeypatch.setattr(tempfile, "tempdir", str(not_a_folder))
-    build_report(folders["no cache folder"])
-    pages = [page_of(folders[case]) for case in ("compiles", "from the cache", "no cache folder")]
-    assert pages[0].rows == pages[1].rows == pages[2].rows
-    assert pages[0].ids == pages[1].ids == pages[2].ids
-
-
 def test_report_of_a_folder_that_is_not_a_run_is_a_clear_error(tmp_path, capsys):
     assert main(["report", str(tmp_path / "missing")]) == 2
     err = capsys.readouterr().err
